@@ -1,0 +1,20 @@
+"""moirl_lite: multi-objective inverse RL, small and tested — the library behind the book.
+
+The public surface the book and its exercises use. Each function's docstring names the paper
+equation it implements and the chapter that teaches it.
+"""
+
+from .config import budget, fast_mode, seed_everything
+from .preferences import simplex_grid, transfer_sweep, validate_preference, validate_preferences
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "budget",
+    "fast_mode",
+    "seed_everything",
+    "simplex_grid",
+    "transfer_sweep",
+    "validate_preference",
+    "validate_preferences",
+]

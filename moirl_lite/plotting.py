@@ -1,0 +1,116 @@
+"""One house style for every figure, Deep Sea Treasure drawings and objective-space plots.
+
+Used from Chapter 1 on.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+
+FIGSIZE = (6.4, 4.0)
+PALETTE = ("#1b6ca8", "#d1495b", "#2e933c", "#edae49", "#6a4c93", "#00798c", "#7f7f7f")
+
+HOUSE_STYLE = {
+    "figure.figsize": FIGSIZE,
+    "figure.dpi": 110,
+    "savefig.dpi": 150,
+    "savefig.bbox": "tight",
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.prop_cycle": plt.cycler(color=PALETTE),
+}
+
+
+def use_house_style() -> None:
+    """Apply the book's matplotlib style (fixed figure size, readable fonts, one palette)."""
+    plt.rcParams.update(HOUSE_STYLE)
+
+
+def _axes(ax, figsize=FIGSIZE):
+    if ax is None:
+        _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def draw_dst(
+    dst,
+    trajectories: Sequence[Sequence[int]] = (),
+    labels: Sequence[str] | None = None,
+    ax=None,
+    title: str | None = None,
+):
+    """Draw a Deep Sea Treasure map (water, seabed, treasures with their values) and state paths.
+
+    ``dst`` is a :class:`moirl_lite.envs.DeepSeaTreasure`; each trajectory is a sequence of state
+    indices, drawn through cell centres with its start and end marked.
+    """
+    ax = _axes(ax, figsize=(5.2, 5.2))
+    grid = dst.grid
+    kind = np.where(grid < 0, 0, np.where(grid > 0, 2, 1))  # seabed, water, treasure
+    ax.imshow(kind, cmap=ListedColormap(["#5b4636", "#cfe8f7", "#f6d55c"]), vmin=0, vmax=2)
+    for (row, col), value in zip(np.argwhere(grid > 0), grid[grid > 0]):
+        ax.text(col, row, f"{value:g}", ha="center", va="center", fontsize=8, fontweight="bold")
+    ax.set_xticks(range(grid.shape[1]))
+    ax.set_yticks(range(grid.shape[0]))
+    ax.set_xticks(np.arange(-0.5, grid.shape[1]), minor=True)
+    ax.set_yticks(np.arange(-0.5, grid.shape[0]), minor=True)
+    ax.grid(which="minor", color="white", linewidth=0.8)
+    ax.grid(which="major", visible=False)
+    ax.tick_params(which="both", length=0, labelsize=8)
+    ax.set_xlabel("column")
+    ax.set_ylabel("row")
+    ax.text(0, 0, "S", ha="center", va="center", fontsize=9, color="black")
+    labels = list(labels) if labels is not None else [None] * len(trajectories)
+    for k, (path, label) in enumerate(zip(trajectories, labels)):
+        cells = np.array([dst.cell(int(s)) for s in path], dtype=float)
+        jitter = 0.12 * (k - (len(trajectories) - 1) / 2)
+        ax.plot(cells[:, 1] + jitter, cells[:, 0] + jitter, "-", lw=2.2, color=PALETTE[k % len(PALETTE)], label=label)
+        ax.plot(cells[-1, 1] + jitter, cells[-1, 0] + jitter, "o", ms=7, color=PALETTE[k % len(PALETTE)])
+    if any(label is not None for label in labels):
+        ax.legend(loc="upper right", framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_front(
+    points,
+    ax=None,
+    label: str | None = None,
+    ref=None,
+    objective_names: Sequence[str] = ("objective 1", "objective 2"),
+    color=None,
+    marker: str = "o",
+    annotate: Sequence[str] | None = None,
+):
+    """Scatter two-objective points, joined as a staircase front; shade the region they dominate
+    above ``ref`` (the hypervolume) when ``ref`` is given."""
+    ax = _axes(ax)
+    P = np.asarray(points, dtype=float)
+    P = P[np.argsort(P[:, 0])]
+    (line,) = ax.plot(P[:, 0], P[:, 1], marker, color=color, label=label, ms=6, zorder=3)
+    if ref is not None:
+        ref = np.asarray(ref, dtype=float)
+        xs = np.concatenate([[ref[0]], P[:, 0]])
+        # staircase: to the right of each point the front is at least that point's second objective
+        best = np.maximum.accumulate(P[::-1, 1])[::-1]
+        for x0, x1, y in zip(xs[:-1], xs[1:], best):
+            ax.fill_between([x0, x1], ref[1], y, color=line.get_color(), alpha=0.12, lw=0)
+    if annotate is not None:
+        for (x, y), text in zip(np.asarray(points, dtype=float), annotate):
+            ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.set_xlabel(objective_names[0])
+    ax.set_ylabel(objective_names[1])
+    if label:
+        ax.legend()
+    return ax

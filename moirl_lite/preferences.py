@@ -1,0 +1,69 @@
+"""Preferences ω on the probability simplex (paper §2, Eq. 1) and the weight sets used to sweep them.
+
+Taught in Chapter 1 ("Multi-objective MDPs").
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+SIMPLEX_TOL = 1e-8
+
+
+def validate_preference(omega, dim: int | None = None, tol: float = SIMPLEX_TOL) -> np.ndarray:
+    """Return ω as a float array after checking that it lies on the unit simplex (paper §2).
+
+    Raises ``ValueError`` naming the problem when ω is not one-dimensional, has the wrong length,
+    holds a non-finite or negative entry, or does not sum to one.
+    """
+    w = np.asarray(omega, dtype=float)
+    if w.ndim != 1:
+        raise ValueError(f"A preference must be a 1-D vector, got shape {w.shape}.")
+    if dim is not None and w.shape[0] != dim:
+        raise ValueError(f"Preference has {w.shape[0]} entries but there are {dim} objectives.")
+    if not np.all(np.isfinite(w)):
+        raise ValueError(f"Preference {w.tolist()} has a non-finite entry.")
+    if np.any(w < -tol):
+        raise ValueError(f"Preference {w.tolist()} has a negative entry; preferences lie on the simplex.")
+    if abs(w.sum() - 1.0) > max(tol, 1e-6 * w.size):
+        raise ValueError(f"Preference {w.tolist()} sums to {w.sum():.6g}, not 1; preferences lie on the simplex.")
+    return w
+
+
+def validate_preferences(omegas, dim: int | None = None) -> np.ndarray:
+    """Validate a stack of preferences shaped ``(n, d)``; returns it as a float array."""
+    W = np.asarray(omegas, dtype=float)
+    if W.ndim != 2:
+        raise ValueError(f"Expected preferences shaped (n, d), got shape {W.shape}.")
+    for w in W:
+        validate_preference(w, dim if dim is not None else W.shape[1])
+    return W
+
+
+def simplex_grid(dim: int, divisions: int) -> np.ndarray:
+    """All points of the simplex whose coordinates are multiples of ``1/divisions``, shaped ``(n, dim)``.
+
+    ``simplex_grid(2, 20)`` is ``[0, 1], [0.05, 0.95], ..., [1, 0]`` (the paper's Figure 3 resolution).
+    """
+    if dim < 1 or divisions < 1:
+        raise ValueError("dim and divisions must be positive.")
+    points = [
+        np.array(c, dtype=float) / divisions
+        for c in itertools.product(range(divisions + 1), repeat=dim)
+        if sum(c) == divisions
+    ]
+    return np.array(sorted(points, key=lambda p: tuple(-p)))
+
+
+def transfer_sweep(step: float = 0.05, interior_only: bool = True) -> np.ndarray:
+    """The paper's two-objective sweep ω_i = [1 − step·i, step·i] (Figure 3, Tables 3/6).
+
+    With ``interior_only`` (the default) i = 1..19 for ``step=0.05``; otherwise i = 0..20.
+    """
+    n = int(round(1.0 / step))
+    if not np.isclose(n * step, 1.0):
+        raise ValueError(f"step={step} does not divide 1.")
+    idx = np.arange(1, n) if interior_only else np.arange(0, n + 1)
+    return np.stack([1.0 - step * idx, step * idx], axis=1)

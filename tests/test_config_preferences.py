@@ -1,0 +1,68 @@
+import numpy as np
+import pytest
+
+from moirl_lite import budget, fast_mode, simplex_grid, transfer_sweep, validate_preference, validate_preferences
+
+
+@pytest.mark.parametrize(
+    "env, expected",
+    [
+        ({}, False),
+        ({"CI": "true"}, True),
+        ({"MOIRL_FAST": "1"}, True),
+        ({"MOIRL_FAST": "0", "CI": "true"}, False),
+        ({"MOIRL_FAST": "off"}, False),
+    ],
+)
+def test_fast_mode_reads_moirl_fast_then_ci(monkeypatch, env, expected):
+    monkeypatch.delenv("CI", raising=False)
+    monkeypatch.delenv("MOIRL_FAST", raising=False)
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    assert fast_mode() is expected
+    assert budget(full="full", fast="fast") == ("fast" if expected else "full")
+
+
+def test_fast_mode_rejects_nonsense(monkeypatch):
+    monkeypatch.setenv("MOIRL_FAST", "maybe")
+    with pytest.raises(ValueError, match="MOIRL_FAST"):
+        fast_mode()
+
+
+@pytest.mark.parametrize(
+    "omega, dim, message",
+    [
+        ([0.5, 0.6], 2, "sums to"),
+        ([1.2, -0.2], 2, "negative"),
+        ([0.5, 0.5], 3, "3 objectives"),
+        ([[0.5, 0.5]], None, "1-D"),
+        ([np.nan, 1.0], 2, "non-finite"),
+    ],
+)
+def test_preferences_off_the_simplex_raise(omega, dim, message):
+    with pytest.raises(ValueError, match=message):
+        validate_preference(omega, dim)
+
+
+def test_valid_preferences_pass_through():
+    np.testing.assert_array_equal(validate_preference([0.25, 0.75], 2), [0.25, 0.75])
+    with pytest.raises(ValueError):
+        validate_preferences([[0.5, 0.5], [0.9, 0.2]])
+
+
+def test_simplex_grid_counts_and_sums():
+    g2 = simplex_grid(2, 20)
+    assert g2.shape == (21, 2)
+    g3 = simplex_grid(3, 10)
+    assert g3.shape == (66, 3)  # C(12, 2)
+    np.testing.assert_allclose(g3.sum(axis=1), 1.0)
+    assert len({tuple(p) for p in g3}) == 66
+
+
+def test_transfer_sweep_is_the_papers():
+    W = transfer_sweep()
+    assert W.shape == (19, 2)
+    np.testing.assert_allclose(W[0], [0.95, 0.05])
+    np.testing.assert_allclose(W[-1], [0.05, 0.95])
+    np.testing.assert_allclose(W.sum(axis=1), 1.0)
+    assert transfer_sweep(interior_only=False).shape == (21, 2)
