@@ -5,8 +5,6 @@ Taught in Chapter 1 ("Multi-objective MDPs").
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
 SIMPLEX_TOL = 1e-8
@@ -49,12 +47,18 @@ def simplex_grid(dim: int, divisions: int) -> np.ndarray:
     """
     if dim < 1 or divisions < 1:
         raise ValueError("dim and divisions must be positive.")
-    points = [
-        np.array(c, dtype=float) / divisions
-        for c in itertools.product(range(divisions + 1), repeat=dim)
-        if sum(c) == divisions
-    ]
-    return np.array(sorted(points, key=lambda p: tuple(-p)))
+    points = np.array(list(_compositions(divisions, dim)), dtype=float) / divisions
+    return points[np.lexsort(points.T[::-1])[::-1]]
+
+
+def _compositions(total: int, parts: int):
+    """All tuples of ``parts`` non-negative integers summing to ``total``."""
+    if parts == 1:
+        yield (total,)
+        return
+    for first in range(total + 1):
+        for rest in _compositions(total - first, parts - 1):
+            yield (first, *rest)
 
 
 def transfer_sweep(step: float = 0.05, interior_only: bool = True) -> np.ndarray:
