@@ -152,4 +152,4 @@ def optimality_interval(points, i: int, tol: float = 1e-12) -> tuple[float, floa
             lo = max(lo, -offset / slope)
         else:
             hi = min(hi, -offset / slope)
-    return (lo, hi) if lo <= hi + tol else None
+    return (float(lo), float(hi)) if lo <= hi + tol else None

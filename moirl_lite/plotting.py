@@ -48,16 +48,24 @@ def draw_dst(
     labels: Sequence[str] | None = None,
     ax=None,
     title: str | None = None,
+    values=None,
+    value_label: str = "",
 ):
     """Draw a Deep Sea Treasure map (water, seabed, treasures with their values) and state paths.
 
     ``dst`` is a :class:`moirl_lite.envs.DeepSeaTreasure`; each trajectory is a sequence of state
-    indices, drawn through cell centres with its start and end marked.
+    indices, drawn through cell centres with its start and end marked. ``values`` (one number per
+    state, e.g. an occupancy measure) shades the cells instead of the plain water colour.
     """
     ax = _axes(ax, figsize=(5.2, 5.2))
     grid = dst.grid
     kind = np.where(grid < 0, 0, np.where(grid > 0, 2, 1))  # seabed, water, treasure
     ax.imshow(kind, cmap=ListedColormap(["#5b4636", "#cfe8f7", "#f6d55c"]), vmin=0, vmax=2)
+    if values is not None:
+        shade = np.full(grid.shape, np.nan)
+        shade[dst.cells[:, 0], dst.cells[:, 1]] = np.asarray(values, dtype=float)
+        image = ax.imshow(shade, cmap="viridis", alpha=0.85)
+        ax.figure.colorbar(image, ax=ax, shrink=0.8, label=value_label)
     for (row, col), value in zip(np.argwhere(grid > 0), grid[grid > 0]):
         ax.text(col, row, f"{value:g}", ha="center", va="center", fontsize=8, fontweight="bold")
     ax.set_xticks(range(grid.shape[1]))

@@ -1,0 +1,28 @@
+# Two entry points, both starting from a fresh machine: `make book` and `make test`.
+# Everything is installed into $(VENV) from requirements.txt and this repository.
+VENV ?= .venv
+BIN := $(VENV)/bin
+PYTHON ?= python3
+export PATH := $(abspath $(BIN)):$(PATH)
+export MUJOCO_GL ?= egl
+
+.PHONY: book test unit notebooks clean
+
+$(BIN)/.installed: requirements.txt pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements.txt
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	touch $@
+
+## Build the book, executing every notebook in full mode (what readers see).
+book: $(BIN)/.installed
+	$(BIN)/jupyter-book build . -W -n --keep-going
+
+## Unit tests, then every notebook executed as a test, in fast mode.
+test: $(BIN)/.installed
+	MOIRL_FAST=1 $(BIN)/python -m pytest tests
+	MOIRL_FAST=1 $(BIN)/python -m pytest --nbmake book/
+
+clean:
+	rm -rf _build $(VENV)

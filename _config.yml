@@ -1,0 +1,38 @@
+# Jupyter Book 1.x configuration. Build with: jupyter-book build . -W -n --keep-going
+title: "Learning from Diverse Experts"
+author: The moirl_lite authors
+copyright: "2026"
+logo: ""
+only_build_toc_files: true
+exclude_patterns: [".venv/*", ".pytest_cache/*", "**/.pytest_cache/*", "_build/*", "**/.ipynb_checkpoints/*", "tests/*", "benchmarks/*", "results/*", "data/*", "README.md"]
+
+execute:
+  # Every notebook runs at build time, so the book shows what this code computes today.
+  execute_notebooks: force
+  timeout: 1800
+  allow_errors: false
+  stderr_output: remove-warn
+
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - dollarmath
+    - colon_fence
+    - deflist
+
+sphinx:
+  config:
+    html_show_copyright: false
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    nb_merge_streams: true
+    html_theme_options:
+      use_download_button: true
+      use_repository_button: false
+      show_toc_level: 2
+
+html:
+  use_issues_button: false
+  use_repository_button: false
+
+launch_buttons:
+  notebook_interface: jupyterlab

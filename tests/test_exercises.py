@@ -1,0 +1,83 @@
+"""Every exercise in the book, both ways: its check fails on the stub and passes on the reference.
+
+Exercises are found by cell tags (see moirl_lite.exercises): ``exercise-stub``, ``exercise-solution`` and
+``exercise-check``, all three with ``exercise:<name>``. Each cell must be self-contained (its own imports).
+"""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from moirl_lite import exercises
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROLES = ("exercise-stub", "exercise-solution", "exercise-check")
+
+
+def collect_exercises():
+    found = {}
+    for path in sorted((ROOT / "book").rglob("*.ipynb")):
+        for cell in json.loads(path.read_text())["cells"]:
+            tags = cell.get("metadata", {}).get("tags", [])
+            names = [t.split(":", 1)[1] for t in tags if t.startswith("exercise:")]
+            roles = [t for t in tags if t in ROLES]
+            if names or roles:
+                assert len(names) == 1 and len(roles) == 1, f"{path.name}: exercise cell with tags {tags}"
+                key = (path.name, names[0])
+                assert roles[0] not in found.setdefault(key, {}), f"{key}: two cells tagged {roles[0]}"
+                found[key][roles[0]] = "".join(cell["source"])
+    return found
+
+
+EXERCISES = collect_exercises()
+
+
+def test_book_has_exercises_and_each_is_complete():
+    assert len(EXERCISES) >= 2
+    for key, cells in EXERCISES.items():
+        assert set(cells) == set(ROLES), f"{key} lacks {set(ROLES) - set(cells)}"
+        assert "NotImplementedError" in cells["exercise-stub"], f"{key}: the stub must raise NotImplementedError"
+
+
+@pytest.mark.parametrize("key", sorted(EXERCISES), ids=lambda k: f"{k[0]}:{k[1]}")
+def test_check_fails_on_the_stub(key):
+    namespace = {}
+    exec(EXERCISES[key]["exercise-stub"], namespace)
+    with pytest.raises((NotImplementedError, AssertionError)):
+        exec(EXERCISES[key]["exercise-check"], namespace)
+
+
+@pytest.mark.parametrize("key", sorted(EXERCISES), ids=lambda k: f"{k[0]}:{k[1]}")
+def test_check_passes_on_the_reference(key):
+    namespace = {}
+    exec(EXERCISES[key]["exercise-stub"], namespace)
+    exec(EXERCISES[key]["exercise-solution"], namespace)
+    exec(EXERCISES[key]["exercise-check"], namespace)
+
+
+# The checks must also reject plausible wrong answers, not only stubs.
+
+
+def test_interval_check_rejects_a_neighbour_only_answer():
+    def only_neighbours(front, i):  # a common mistake: compare with adjacent points only
+        lo, hi = 0.0, 1.0
+        for j in (i - 1, i + 1):
+            if 0 <= j < len(front):
+                d1, d2 = np.asarray(front[i]) - np.asarray(front[j])
+                bound = -d2 / (d1 - d2)
+                lo, hi = (max(lo, bound), hi) if d1 > d2 else (lo, min(hi, bound))
+        return (lo, hi)
+
+    with pytest.raises(AssertionError):
+        exercises.check_optimality_interval(only_neighbours)
+
+
+def test_hypervolume_check_rejects_counting_dominated_points_twice():
+    def sum_of_boxes(points, ref):
+        points = np.asarray(points)[np.all(np.asarray(points) > ref, axis=1)]
+        return float(np.sum(np.prod(points - ref, axis=1)))
+
+    with pytest.raises(AssertionError):
+        exercises.check_hypervolume_2d(sum_of_boxes)
