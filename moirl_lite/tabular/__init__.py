@@ -12,11 +12,27 @@ from .mdp import (
     vector_return,
 )
 from .planning import ScalarizedSolution, pareto_front, solve_scalarized
+from .soft_rl import (
+    SoftSolution,
+    boltzmann_policy,
+    inverse_soft_bellman,
+    soft_bellman,
+    soft_policy_evaluation,
+    soft_value,
+    soft_value_iteration,
+)
 
 __all__ = [
     "TabularMOMDP",
     "Trajectory",
     "ScalarizedSolution",
+    "SoftSolution",
+    "boltzmann_policy",
+    "inverse_soft_bellman",
+    "soft_bellman",
+    "soft_policy_evaluation",
+    "soft_value",
+    "soft_value_iteration",
     "check_policy",
     "deterministic_policy",
     "occupancy_measure",
