@@ -119,3 +119,13 @@ def test_bad_policies_and_undiscounted_solves_are_rejected():
         vector_return(mdp.with_gamma(1.0), random_policy(0, mdp.n_states, mdp.n_actions))
     with pytest.raises(ValueError, match="horizon"):
         solve_scalarized(mdp.with_gamma(1.0), [0.5, 0.5])
+
+
+def test_absorption_probabilities_reject_a_policy_that_never_ends():
+    from moirl_lite.envs import make_dst
+    from moirl_lite.tabular import absorption_probabilities
+
+    dst = make_dst()
+    always_up = deterministic_policy(dst.mdp, np.zeros(dst.mdp.n_states, dtype=int))
+    with pytest.raises(ValueError, match="never terminates"):
+        absorption_probabilities(dst.mdp, always_up)

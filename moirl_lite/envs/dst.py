@@ -113,3 +113,49 @@ def make_dst(map_name: str = "convex", gamma: float = 0.99) -> DeepSeaTreasure:
     p0[index[0, 0]] = 1.0
     mdp = TabularMOMDP(P=P, R=R, p0=p0, gamma=gamma, terminal=terminal, name=f"dst-{map_name}")
     return DeepSeaTreasure(map_name=map_name, mdp=mdp, grid=grid, cells=cells, index=index)
+
+
+def target_treasure(dst: DeepSeaTreasure, omega) -> tuple[int, int]:
+    """The cell of the treasure that the scalarized optimum for ω reaches under ``dst.mdp.gamma``."""
+    from ..tabular import rollout, solve_scalarized
+
+    policy = solve_scalarized(dst.mdp, omega, horizon=TIME_LIMIT).policy
+    path = rollout(dst.mdp, policy, horizon=TIME_LIMIT, start=dst.start)
+    if not path.terminated:
+        raise ValueError(f"The optimum for preference {list(omega)} never reaches a treasure.")
+    return dst.cell(int(path.states[-1]))
+
+
+def expert_policy(dst: DeepSeaTreasure, target: tuple[int, int], other_treasures_are_border: bool = True) -> np.ndarray:
+    """The paper's stochastic DST expert (Appendix A.7) aiming at the treasure in cell ``target``.
+
+    From a cell it moves right with probability ∝ min(d_x^b, d_x^T) and down ∝ min(d_y^b, d_y^T), where
+    d^T counts the cells still to go to the target along that axis and d^b the free cells before the
+    "border" along that axis. The border is the grid's edge, the seabed **and every treasure other than
+    the target**: with only the seabed as border the expert can step onto a nearer treasure on its way and
+    end its episode there. States the expert never visits (left of, below or past the target) get the
+    uniform policy. Chapter 3 ("Reward consensus on Deep Sea Treasure").
+    """
+    tr, tc = target
+    if (tr, tc) not in TREASURE_CELLS:
+        raise ValueError(f"Cell {target} holds no treasure.")
+    blocked = dst.grid != 0 if other_treasures_are_border else dst.grid == SEABED
+    blocked[tr, tc] = False
+
+    def free_run(row: int, col: int, dr: int, dc: int) -> int:
+        n = 0
+        row, col = row + dr, col + dc
+        while row < GRID_SIZE and col < GRID_SIZE and not blocked[row, col]:
+            n, row, col = n + 1, row + dr, col + dc
+        return n
+
+    down, right = ACTION_NAMES.index("down"), ACTION_NAMES.index("right")
+    pi = np.full((dst.mdp.n_states, len(ACTION_NAMES)), 1.0 / len(ACTION_NAMES))
+    for s, (row, col) in enumerate(dst.cells):
+        weight_right = min(free_run(row, col, 0, 1), max(tc - col, 0))
+        weight_down = min(free_run(row, col, 1, 0), max(tr - row, 0))
+        if weight_right + weight_down > 0 and not dst.mdp.terminal[s]:
+            pi[s] = 0.0
+            pi[s, right] = weight_right / (weight_right + weight_down)
+            pi[s, down] = weight_down / (weight_right + weight_down)
+    return pi

@@ -3,6 +3,7 @@
 from .mdp import (
     TabularMOMDP,
     Trajectory,
+    absorption_probabilities,
     check_policy,
     deterministic_policy,
     occupancy_measure,
@@ -33,6 +34,7 @@ __all__ = [
     "soft_policy_evaluation",
     "soft_value",
     "soft_value_iteration",
+    "absorption_probabilities",
     "check_policy",
     "deterministic_policy",
     "occupancy_measure",

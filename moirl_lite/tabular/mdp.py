@@ -192,3 +192,24 @@ def rollout(
         terminated = bool(mdp.terminal[s])
     R = np.array(rewards, dtype=float).reshape(len(actions), mdp.reward_dim)
     return Trajectory(np.array(states), np.array(actions, dtype=int), R, terminated)
+
+
+def absorption_probabilities(mdp: TabularMOMDP, pi) -> np.ndarray:
+    """P(the episode from p0 ends in terminal state t) under π, for every state t (0 for non-terminal).
+
+    Solves the absorbing-chain system on the non-terminal states (no discounting). Raises ``ValueError``
+    when π can circle forever among non-terminal states that p0 reaches with positive probability.
+    """
+    P_pi = state_transition(mdp, pi)
+    live = ~mdp.terminal
+    A = np.eye(int(live.sum())) - P_pi[np.ix_(live, live)]
+    B = P_pi[np.ix_(live, mdp.terminal)]
+    try:
+        absorb = np.linalg.solve(A.T, mdp.p0[live])  # expected visits to each non-terminal state
+    except np.linalg.LinAlgError as err:
+        raise ValueError("The policy never terminates from some reachable state.") from err
+    out = np.zeros(mdp.n_states)
+    out[mdp.terminal] = absorb @ B + mdp.p0[mdp.terminal]
+    if not np.isclose(out.sum(), 1.0, atol=1e-8) or np.any(absorb < -1e-8):
+        raise ValueError("The policy never terminates from some reachable state.")
+    return out
