@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import random
+import sys
 from typing import TypeVar
 
 import numpy as np
@@ -45,7 +46,7 @@ def seed_everything(seed: int) -> np.random.Generator:
     """Seed Python's and NumPy's global generators (and torch's, if imported) and return a Generator."""
     random.seed(seed)
     np.random.seed(seed % 2**32)
-    torch = __import__("sys").modules.get("torch")
+    torch = sys.modules.get("torch")  # seed torch only if someone already imported it
     if torch is not None:
         torch.manual_seed(seed)
     return np.random.default_rng(seed)

@@ -9,7 +9,7 @@ which the answer is wrong, and returns the number of inputs it passed.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -66,7 +66,7 @@ def transfer_sweep(step: float = 0.05, interior_only: bool = True) -> np.ndarray
 
     With ``interior_only`` (the default) i = 1..19 for ``step=0.05``; otherwise i = 0..20.
     """
-    n = int(round(1.0 / step))
+    n = round(1.0 / step)
     if not np.isclose(n * step, 1.0):
         raise ValueError(f"step={step} does not divide 1.")
     idx = np.arange(1, n) if interior_only else np.arange(0, n + 1)

@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from moirl_lite import budget, fast_mode, simplex_grid, transfer_sweep, validate_preference, validate_preferences
+from moirl_lite import (
+    budget,
+    fast_mode,
+    simplex_grid,
+    transfer_sweep,
+    validate_preference,
+    validate_preferences,
+)
 
 
 @pytest.mark.parametrize(

@@ -74,7 +74,7 @@ class TabularMOMDP:
     def reward_dim(self) -> int:
         return self.R.shape[2]
 
-    def with_gamma(self, gamma: float) -> "TabularMOMDP":
+    def with_gamma(self, gamma: float) -> TabularMOMDP:
         """The same world under another discount."""
         return TabularMOMDP(self.P, self.R, self.p0, gamma, self.terminal, self.name)
 
