@@ -28,9 +28,9 @@ def solve_scalarized(
 ) -> ScalarizedSolution:
     """Value iteration on the scalarized reward r_ω = ωᵀr (Eq. 1).
 
-    With γ < 1 it iterates to ``tol`` (sup-norm change). With γ = 1 a ``horizon`` is required and
-    the result is the optimal ``horizon``-step value; the greedy policy then is optimal for an episode
-    of that length started now. Ties go to the lowest action index.
+    Without a ``horizon`` (γ < 1 only) it iterates to ``tol`` (sup-norm change). With a ``horizon``
+    (required when γ = 1) it runs exactly that many backups: the optimal ``horizon``-step value, whose
+    greedy policy is optimal for an episode of that length started now. Ties go to the lowest action index.
     """
     r = mdp.scalarized_reward(omega)
     if mdp.gamma >= 1.0 and horizon is None:
