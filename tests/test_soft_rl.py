@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from moirl_lite.envs import make_dst
-from moirl_lite.tabular import TabularMOMDP
+from moirl_lite.tabular import TabularMOMDP, random_momdp
 from moirl_lite.tabular.soft_rl import (
     boltzmann_policy,
     inverse_soft_bellman,
@@ -14,18 +14,8 @@ from moirl_lite.tabular.soft_rl import (
 )
 
 
-def random_mdp(seed: int, S: int = 7, A: int = 3, gamma: float = 0.9, n_terminal: int = 1) -> TabularMOMDP:
-    rng = np.random.default_rng(seed)
-    P = rng.dirichlet(np.ones(S), size=(S, A))
-    R = rng.normal(size=(S, A, 1))
-    terminal = np.zeros(S, dtype=bool)
-    terminal[S - n_terminal :] = True
-    for s in np.flatnonzero(terminal):
-        P[s] = np.eye(S)[s]
-        R[s] = 0.0
-    p0 = np.zeros(S)
-    p0[0] = 1.0
-    return TabularMOMDP(P=P, R=R, p0=p0, gamma=gamma, terminal=terminal)
+def random_mdp(seed: int, gamma: float = 0.9) -> TabularMOMDP:
+    return random_momdp(seed, n_states=7, n_actions=3, reward_dim=1, gamma=gamma, n_terminal=1)
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -3,6 +3,7 @@ import itertools
 import numpy as np
 import pytest
 
+from moirl_lite import tabular
 from moirl_lite.tabular import (
     TabularMOMDP,
     deterministic_policy,
@@ -16,11 +17,7 @@ from moirl_lite.tabular import (
 
 
 def random_momdp(seed: int, S: int = 6, A: int = 3, d: int = 2, gamma: float = 0.9) -> TabularMOMDP:
-    rng = np.random.default_rng(seed)
-    P = rng.dirichlet(np.ones(S), size=(S, A))
-    R = rng.normal(size=(S, A, d))
-    p0 = rng.dirichlet(np.ones(S))
-    return TabularMOMDP(P=P, R=R, p0=p0, gamma=gamma)
+    return tabular.random_momdp(seed, n_states=S, n_actions=A, reward_dim=d, gamma=gamma)
 
 
 def random_policy(seed: int, S: int, A: int) -> np.ndarray:

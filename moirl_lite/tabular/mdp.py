@@ -213,3 +213,21 @@ def absorption_probabilities(mdp: TabularMOMDP, pi) -> np.ndarray:
     if not np.isclose(out.sum(), 1.0, atol=1e-8) or np.any(absorb < -1e-8):
         raise ValueError("The policy never terminates from some reachable state.")
     return out
+
+
+def random_momdp(
+    seed: int, n_states: int = 6, n_actions: int = 3, reward_dim: int = 2, gamma: float = 0.9, n_terminal: int = 0
+) -> TabularMOMDP:
+    """A seeded random MOMDP (Dirichlet transitions, Gaussian rewards) for tests and exercises.
+
+    The last ``n_terminal`` states are terminal (absorbing, zero reward); the start is state 0 when
+    there are terminals, a random distribution otherwise.
+    """
+    rng = np.random.default_rng(seed)
+    P = rng.dirichlet(np.ones(n_states), size=(n_states, n_actions))
+    R = rng.normal(size=(n_states, n_actions, reward_dim))
+    terminal = np.arange(n_states) >= n_states - n_terminal
+    P[terminal] = np.eye(n_states)[terminal][:, None, :]
+    R[terminal] = 0.0
+    p0 = np.eye(n_states)[0] if n_terminal else rng.dirichlet(np.ones(n_states))
+    return TabularMOMDP(P=P, R=R, p0=p0, gamma=gamma, terminal=terminal, name=f"random-{seed}")
