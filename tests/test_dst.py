@@ -5,9 +5,9 @@ import mo_gymnasium as mo_gym
 import numpy as np
 import pytest
 
-from moirl_lite.envs import TIME_LIMIT, make_dst
+from moirl_lite.envs import TIME_LIMIT, make_dst, target_treasure
 from moirl_lite.metrics import convex_coverage_set, optimality_interval, pareto_filter
-from moirl_lite.tabular import pareto_front, rollout, solve_scalarized
+from moirl_lite.tabular import pareto_front
 
 MAPS = ["convex", "concave"]
 
@@ -88,10 +88,7 @@ def test_convex_map_is_convex_and_concave_map_is_not():
 
 
 def ending_treasure(dst, omega) -> float:
-    sol = solve_scalarized(dst.mdp, omega, horizon=TIME_LIMIT)
-    traj = rollout(dst.mdp, sol.policy, horizon=TIME_LIMIT, start=dst.start)
-    assert traj.terminated
-    return dst.treasure(int(traj.states[-1]))
+    return dst.treasure(dst.state(*target_treasure(dst, omega)))
 
 
 def test_ambiguity_interval_of_the_farthest_treasure():

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..tabular import TabularMOMDP
+from ..tabular import TabularMOMDP, rollout, solve_scalarized
 
 GRID_SIZE = 11
 TIME_LIMIT = 100
@@ -116,9 +116,10 @@ def make_dst(map_name: str = "convex", gamma: float = 0.99) -> DeepSeaTreasure:
 
 
 def target_treasure(dst: DeepSeaTreasure, omega) -> tuple[int, int]:
-    """The cell of the treasure that the scalarized optimum for ω reaches under ``dst.mdp.gamma``."""
-    from ..tabular import rollout, solve_scalarized
+    """The cell of the treasure that the scalarized optimum for ω reaches under ``dst.mdp.gamma``.
 
+    Value iteration over the 100-step limit (Eq. 1 reward), then one rollout of the greedy policy. Chapter 1.
+    """
     policy = solve_scalarized(dst.mdp, omega, horizon=TIME_LIMIT).policy
     path = rollout(dst.mdp, policy, horizon=TIME_LIMIT, start=dst.start)
     if not path.terminated:
