@@ -7,3 +7,7 @@ parts:
   - caption: Foundations
     chapters:
       - file: book/01_momdp
+  - caption: Learning from one and from many experts, exactly
+    chapters:
+      - file: book/02_irl_iq_learn
+      - file: book/03_reward_consensus

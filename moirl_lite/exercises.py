@@ -63,3 +63,61 @@ def check_hypervolume_2d(fn: Callable, n_trials: int = 200, seed: int = 0) -> in
             f"Trial {trial}: hypervolume of\n{points}\nabove {ref} is {expected:.6f}; you returned {got:.6f}."
         )
     return _report("2-D hypervolume", n_trials)
+
+
+def check_inverse_soft_bellman(fn: Callable, n_trials: int = 40, seed: int = 0) -> int:
+    """Exercise 2.1: ``fn(mdp, Q, pi, alpha)`` returns (T^π Q)(s, a) of Eq. 3 for a scalar ``Q[s, a]``."""
+    from .tabular import random_momdp
+    from .tabular.soft_rl import inverse_soft_bellman
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        mdp = random_momdp(int(rng.integers(10_000)), n_states=int(rng.integers(2, 8)), n_actions=int(rng.integers(1, 5)),
+                           reward_dim=1, gamma=float(rng.uniform(0.5, 0.99)), n_terminal=int(rng.integers(0, 2)))
+        Q = rng.normal(size=(mdp.n_states, mdp.n_actions))
+        pi = rng.dirichlet(np.ones(mdp.n_actions), size=mdp.n_states)
+        alpha = float(rng.uniform(0.1, 2.0))
+        expected = inverse_soft_bellman(mdp, Q, pi, alpha)
+        got = np.asarray(fn(mdp, Q.copy(), pi.copy(), alpha), dtype=float)
+        assert got.shape == expected.shape, f"Trial {trial}: expected shape {expected.shape}, got {got.shape}."
+        assert np.allclose(got, expected, atol=1e-8), (
+            f"Trial {trial} (γ = {mdp.gamma:.3f}, α = {alpha:.3f}, terminal = {mdp.terminal}): "
+            f"largest error {np.abs(got - expected).max():.3g}. Remember V(s') = 0 at terminal states."
+        )
+    return _report("inverse soft Bellman operator", n_trials)
+
+
+def check_admm_reward_update(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
+    """Exercise 3.1: ``fn(c, v, penalty, lam, low, high)`` solves one reward update of Eq. 5 in the box."""
+    from .tabular.admm import reward_update_closed_form
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        shape = tuple(int(k) for k in rng.integers(1, 6, size=3))
+        c, v = rng.normal(size=shape), rng.normal(size=shape) * 2
+        penalty, lam = float(rng.uniform(0.05, 3.0)), float(rng.choice([0.0, rng.uniform(0, 2)]))
+        low = float(rng.uniform(-2, 0))
+        high = low + float(rng.uniform(0.1, 3))
+        expected = reward_update_closed_form(c, v, penalty, lam, low, high)
+        got = np.asarray(fn(c.copy(), v.copy(), penalty, lam, low, high), dtype=float)
+        assert got.shape == expected.shape and np.allclose(got, expected, atol=1e-8), (
+            f"Trial {trial} (ρ = {penalty:.3f}, λ = {lam:.3f}, box [{low:.2f}, {high:.2f}]): "
+            f"largest error {np.abs(got - expected).max() if got.shape == expected.shape else 'shape'}."
+        )
+    return _report("ADMM reward update", n_trials)
+
+
+def check_reached_treasure(fn: Callable, n_trials: int = 30, seed: int = 0) -> int:
+    """Exercise 3.2: ``fn(dst, omega)`` returns the (row, col) of the treasure the ω-optimal policy reaches."""
+    from .envs import make_dst, target_treasure
+
+    rng = np.random.default_rng(seed)
+    worlds = {(m, g): make_dst(m, g) for m in ("convex", "concave") for g in (0.9, 0.99)}
+    for trial in range(n_trials):
+        key = list(worlds)[trial % len(worlds)]
+        w1 = float(rng.uniform(0.02, 0.98))
+        omega = np.array([w1, 1.0 - w1])
+        expected = target_treasure(worlds[key], omega)
+        got = tuple(int(x) for x in fn(worlds[key], omega.copy()))
+        assert got == expected, f"Trial {trial} ({key[0]} map, γ = {key[1]}, ω = {omega.round(3)}): {expected}, not {got}."
+    return _report("reached treasure", n_trials)

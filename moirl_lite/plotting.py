@@ -122,3 +122,24 @@ def plot_front(
     if label:
         ax.legend()
     return ax
+
+
+def draw_policy(dst, policy, ax=None, color: str = "#222222", min_prob: float = 0.05, states=None):
+    """Arrows of a policy on a Deep Sea Treasure map (draw the map first with :func:`draw_dst`).
+
+    Each action with probability ≥ ``min_prob`` gets an arrow from the cell centre, its length
+    proportional to the probability; ``states`` limits the drawing to some states. Chapter 2.
+    """
+    ax = _axes(ax, figsize=(5.2, 5.2))
+    deltas = {0: (0, -1), 1: (0, 1), 2: (-1, 0), 3: (1, 0)}  # (dx, dy) on screen for up, down, left, right
+    chosen = range(dst.mdp.n_states) if states is None else states
+    for s in chosen:
+        if dst.mdp.terminal[s]:
+            continue
+        row, col = dst.cell(int(s))
+        for a, (dx, dy) in deltas.items():
+            p = float(policy[s, a])
+            if p >= min_prob:
+                ax.arrow(col, row, 0.42 * p * dx, 0.42 * p * dy, head_width=0.12, length_includes_head=True,
+                         color=color, lw=1.0)
+    return ax

@@ -81,3 +81,36 @@ def test_hypervolume_check_rejects_counting_dominated_points_twice():
 
     with pytest.raises(AssertionError):
         exercises.check_hypervolume_2d(sum_of_boxes)
+
+
+def test_inverse_bellman_check_rejects_ignoring_terminal_states():
+    from moirl_lite.tabular.soft_rl import soft_value
+
+    def forgets_terminals(mdp, Q, pi, alpha):
+        V = np.sum(pi * (Q - alpha * np.log(pi)), axis=1)  # no V = 0 at terminal states
+        return Q - mdp.gamma * (mdp.P @ V)
+
+    def right(mdp, Q, pi, alpha):
+        return Q - mdp.gamma * (mdp.P @ soft_value(mdp, Q, pi, alpha))
+
+    with pytest.raises(AssertionError):
+        exercises.check_inverse_soft_bellman(forgets_terminals)
+    exercises.check_inverse_soft_bellman(right)
+
+
+def test_admm_check_rejects_forgetting_the_box_or_the_regularizer():
+    with pytest.raises(AssertionError):
+        exercises.check_admm_reward_update(lambda c, v, rho, lam, low, high: (c + rho * v) / (lam + rho))
+    with pytest.raises(AssertionError):
+        exercises.check_admm_reward_update(lambda c, v, rho, lam, low, high: np.clip(c / rho + v, low, high))
+
+
+def test_treasure_check_rejects_the_undiscounted_answer():
+    from moirl_lite.envs import target_treasure
+
+    def ignores_discount(dst, omega):
+        from moirl_lite.envs import make_dst
+        return target_treasure(make_dst(dst.map_name, 1.0), omega) if omega[0] not in (0.5,) else (1, 0)
+
+    with pytest.raises(AssertionError):
+        exercises.check_reached_treasure(ignores_discount, n_trials=60)

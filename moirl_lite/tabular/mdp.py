@@ -231,3 +231,29 @@ def random_momdp(
     R[terminal] = 0.0
     p0 = np.eye(n_states)[0] if n_terminal else rng.dirichlet(np.ones(n_states))
     return TabularMOMDP(P=P, R=R, p0=p0, gamma=gamma, terminal=terminal, name=f"random-{seed}")
+
+
+@dataclass(frozen=True)
+class EpisodeStatistics:
+    """Exact expectations over one episode of at most ``horizon`` steps, undiscounted, as the env reports them."""
+
+    vector_return: np.ndarray
+    length: float
+    end_state: np.ndarray  # P(the episode is in state s when it ends), terminal or cut off by the horizon
+
+
+def episode_statistics(mdp: TabularMOMDP, pi, horizon: int) -> EpisodeStatistics:
+    """Expected undiscounted vector return and episode length of π under a time limit, by propagating p0.
+
+    Exact for stochastic policies (no sampling): this is how Chapter 3 scores agents and experts.
+    """
+    pi = check_policy(mdp, pi)
+    live = ~mdp.terminal
+    d = mdp.p0.astype(float)
+    ret, length = np.zeros(mdp.reward_dim), 0.0
+    for _ in range(horizon):
+        moving = d * live
+        length += moving.sum()
+        ret += np.einsum("s,sa,sad->d", moving, pi, mdp.R)
+        d = np.einsum("s,sa,sat->t", moving, pi, mdp.P) + d * mdp.terminal
+    return EpisodeStatistics(vector_return=ret, length=float(length), end_state=d)

@@ -72,6 +72,29 @@ def soft_value_iteration(
     return SoftSolution(Q=Q, V=V, policy=boltzmann_policy(Q, alpha), iterations=k)
 
 
+def soft_policy_iteration(
+    mdp: TabularMOMDP, reward, alpha: float = 1.0, tol: float = 1e-10, max_iter: int = 1000
+) -> SoftSolution:
+    """The same soft optimum as :func:`soft_value_iteration`, by soft policy iteration (Haarnoja et al., 2018).
+
+    Alternates exact soft policy evaluation (one linear solve) with the Boltzmann improvement
+    π ← softmax(Q/α) until π changes by less than ``tol``. On Deep Sea Treasure at γ = 0.99 it needs
+    about a dozen solves where value iteration needs thousands of sweeps (``benchmarks/bench_soft_rl.py``).
+    """
+    if alpha <= 0:
+        raise ValueError(f"The temperature alpha must be positive, got {alpha}.")
+    pi = np.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions)
+    for k in range(1, max_iter + 1):
+        Q, V = soft_policy_evaluation(mdp, reward, pi, alpha)
+        improved = boltzmann_policy(Q, alpha)
+        done = np.max(np.abs(improved - pi)) < tol
+        pi = improved
+        if done:
+            break
+    Q, V = soft_policy_evaluation(mdp, reward, pi, alpha)
+    return SoftSolution(Q=Q, V=V, policy=boltzmann_policy(Q, alpha), iterations=k)
+
+
 def soft_policy_evaluation(mdp: TabularMOMDP, reward, pi, alpha: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """The soft Q and V of a fixed policy, exactly: the fixed point Q = B^π_r Q by one linear solve."""
     if mdp.gamma >= 1.0:
