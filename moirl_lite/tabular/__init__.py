@@ -1,11 +1,17 @@
-"""Exact small worlds: finite MOMDPs evaluated and solved by linear algebra (paper §2, §4.1). No torch here."""
+"""Exact small worlds: finite MOMDPs evaluated and solved by linear algebra (paper §2, §4.1). No torch here.
+
+``admm``, ``irl``, ``demos`` and ``moirl`` are imported by name (``moirl_lite.tabular.moirl``): they load
+cvxpy/scipy.optimize, which the foundation chapters do not need.
+"""
 
 from .mdp import (
+    EpisodeStatistics,
     TabularMOMDP,
     Trajectory,
     absorption_probabilities,
     check_policy,
     deterministic_policy,
+    episode_statistics,
     occupancy_measure,
     policy_evaluation,
     random_momdp,
@@ -20,11 +26,13 @@ from .soft_rl import (
     inverse_soft_bellman,
     soft_bellman,
     soft_policy_evaluation,
+    soft_policy_iteration,
     soft_value,
     soft_value_iteration,
 )
 
 __all__ = [
+    "EpisodeStatistics",
     "ScalarizedSolution",
     "SoftSolution",
     "TabularMOMDP",
@@ -33,6 +41,7 @@ __all__ = [
     "boltzmann_policy",
     "check_policy",
     "deterministic_policy",
+    "episode_statistics",
     "inverse_soft_bellman",
     "occupancy_measure",
     "pareto_front",
@@ -41,6 +50,7 @@ __all__ = [
     "rollout",
     "soft_bellman",
     "soft_policy_evaluation",
+    "soft_policy_iteration",
     "soft_value",
     "soft_value_iteration",
     "solve_scalarized",
