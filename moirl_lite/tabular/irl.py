@@ -11,11 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.special import logsumexp
 
 from .demos import decision_occupancy
 from .mdp import TabularMOMDP
-from .soft_rl import boltzmann_policy, inverse_soft_bellman, soft_policy_iteration
+from .soft_rl import boltzmann_policy, inverse_soft_bellman, soft_max_value, soft_policy_iteration
 
 
 @dataclass
@@ -56,8 +55,14 @@ def chi2_phi(x, coef: float):
     return x - coef * x**2
 
 
-def _soft_max_value(mdp: TabularMOMDP, Q: np.ndarray, alpha: float) -> np.ndarray:
-    return np.where(mdp.terminal, 0.0, alpha * logsumexp(Q / alpha, axis=1))
+def _iq_value_and_gradient(mdp: TabularMOMDP, Q, rho_expert, alpha: float, chi2: float) -> tuple[float, np.ndarray]:
+    Q, rho_e = np.asarray(Q, dtype=float), np.asarray(rho_expert, dtype=float)
+    V = soft_max_value(mdp, Q, alpha)
+    y = Q - mdp.gamma * (mdp.P @ V)  # T^{π_Q} Q, the reward on every (s, a)
+    value = float(np.sum(rho_e * chi2_phi(y, chi2)) - (1 - mdp.gamma) * mdp.p0 @ V)
+    w = rho_e * (1 - 2 * chi2 * y)
+    inflow = mdp.gamma * np.einsum("sa,sat->t", w, mdp.P) + (1 - mdp.gamma) * mdp.p0
+    return value, w - (inflow * ~mdp.terminal)[:, None] * boltzmann_policy(Q, alpha)
 
 
 def iq_objective(mdp: TabularMOMDP, Q, rho_expert, alpha: float = 1.0, chi2: float = 0.5) -> float:
@@ -66,23 +71,15 @@ def iq_objective(mdp: TabularMOMDP, Q, rho_expert, alpha: float = 1.0, chi2: flo
         E_{ρe}[φ(Q(s, a) − γ E_{s'}[V(s')])] − (1 − γ) E_{p0}[V(s0)],  V(s) = α log Σ_a exp(Q(s, a)/α).
 
     With ``chi2 = 0`` (linear φ) this equals α E_{ρe}[log π_Q(a|s)] when ρe is a decision occupancy of
-    the MDP: IQ-Learn without its regularizer is behaviour cloning (Garg et al. 2021, §5).
+    the MDP: IQ-Learn without its regularizer is behaviour cloning (Garg et al. 2021, §5). Chapter 2.
     """
-    Q = np.asarray(Q, dtype=float)
-    V = _soft_max_value(mdp, Q, alpha)
-    y = Q - mdp.gamma * (mdp.P @ V)
-    return float(np.sum(np.asarray(rho_expert) * chi2_phi(y, chi2)) - (1 - mdp.gamma) * mdp.p0 @ V)
+    return _iq_value_and_gradient(mdp, Q, rho_expert, alpha, chi2)[0]
 
 
 def iq_gradient(mdp: TabularMOMDP, Q, rho_expert, alpha: float = 1.0, chi2: float = 0.5) -> np.ndarray:
     """∂J/∂Q(s, a) of :func:`iq_objective`, exactly: w − (γ m + (1 − γ) p0)(s) π_Q(a|s) on live states,
     with w = ρe φ'(y) and m(s') = Σ_{s,a} w(s, a) P(s'|s, a)."""
-    Q = np.asarray(Q, dtype=float)
-    V = _soft_max_value(mdp, Q, alpha)
-    y = Q - mdp.gamma * (mdp.P @ V)
-    w = np.asarray(rho_expert) * (1 - 2 * chi2 * y)
-    inflow = mdp.gamma * np.einsum("sa,sat->t", w, mdp.P) + (1 - mdp.gamma) * mdp.p0
-    return w - (inflow * ~mdp.terminal)[:, None] * boltzmann_policy(Q, alpha)
+    return _iq_value_and_gradient(mdp, Q, rho_expert, alpha, chi2)[1]
 
 
 @dataclass
@@ -107,10 +104,9 @@ def iq_learn(
     trace: list[float] = []
 
     def negative(q):
-        Q = q.reshape(shape)
-        value = iq_objective(mdp, Q, rho_e, alpha, chi2)
+        value, grad = _iq_value_and_gradient(mdp, q.reshape(shape), rho_e, alpha, chi2)
         trace.append(value)
-        return -value, -iq_gradient(mdp, Q, rho_e, alpha, chi2).ravel()
+        return -value, -grad.ravel()
 
     opt = minimize(negative, np.zeros(rho_e.size), jac=True, method="L-BFGS-B",
                    options={"maxiter": iters, "ftol": tol, "gtol": 1e-10})

@@ -48,6 +48,11 @@ def soft_value(mdp: TabularMOMDP, Q: np.ndarray, pi, alpha: float) -> np.ndarray
     return np.where(mdp.terminal, 0.0, V)
 
 
+def soft_max_value(mdp: TabularMOMDP, Q, alpha: float) -> np.ndarray:
+    """V(s) = α log Σ_a exp(Q(s, a)/α), the soft value of the Boltzmann policy of Q; zero at terminal states."""
+    return np.where(mdp.terminal, 0.0, alpha * logsumexp(np.asarray(Q, dtype=float) / alpha, axis=1))
+
+
 def soft_value_iteration(
     mdp: TabularMOMDP, reward, alpha: float = 1.0, tol: float = 1e-12, max_iter: int = 1_000_000
 ) -> SoftSolution:
@@ -63,7 +68,7 @@ def soft_value_iteration(
     V = np.zeros(mdp.n_states)
     for k in range(1, max_iter + 1):
         Q = r + mdp.gamma * (mdp.P @ V)
-        V_new = np.where(mdp.terminal, 0.0, alpha * logsumexp(Q / alpha, axis=1))
+        V_new = soft_max_value(mdp, Q, alpha)
         done = np.max(np.abs(V_new - V)) < tol
         V = V_new
         if done:
