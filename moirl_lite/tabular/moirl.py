@@ -96,6 +96,13 @@ def greedy_policy(mdp: TabularMOMDP, Q: np.ndarray) -> np.ndarray:
     return deterministic_policy(mdp, np.asarray(Q).argmax(axis=1))
 
 
+def _solve_and_score(mdp: TabularMOMDP, scalar_reward: np.ndarray, alpha: float, horizon: int):
+    """Soft RL on one scalarized reward, then the exact episode statistics of its greedy policy."""
+    solution = soft_policy_iteration(mdp, scalar_reward, alpha=alpha)
+    greedy = greedy_policy(mdp, solution.Q)
+    return solution.policy, greedy, episode_statistics(mdp, greedy, horizon)
+
+
 def moirl(
     mdp: TabularMOMDP,
     preferences,
@@ -116,8 +123,7 @@ def moirl(
         initial_policies = [np.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions)] * len(W)
     rho = [decision_occupancy(mdp, check_policy(mdp, pi)) for pi in initial_policies]
     r_bar = np.full((mdp.n_states, mdp.n_actions, mdp.reward_dim), config.init_reward)
-    duals = None
-    result = MOIRLResult(reward=r_bar, preferences=W, policies=list(initial_policies), greedy_policies=[])
+    duals, history = None, []
     for _ in range(config.rounds):
         C = np.stack([consensus_coefficients(w, re, ra) for w, re, ra in zip(W, rho_e, rho)])
         lam = 0.0
@@ -126,16 +132,13 @@ def moirl(
         admm = consensus_admm(C, penalty=config.penalty, lam=lam, low=config.low, high=config.high,
                               r_bar=r_bar, duals=duals, max_iter=config.admm_iters,
                               method=config.method, solver=config.solver)
+        if not np.all(np.isfinite(admm.r_bar)):
+            raise FloatingPointError("The consensus reward is no longer finite; lower the step or raise the penalty.")
         change = float(np.linalg.norm(admm.r_bar - r_bar))
         r_bar, duals = admm.r_bar, admm.duals
-        policies, greedy, stats = [], [], []
-        for w in W:
-            solution = soft_policy_iteration(mdp, r_bar @ w, alpha=config.alpha)
-            policies.append(solution.policy)
-            greedy.append(greedy_policy(mdp, solution.Q))
-            stats.append(episode_statistics(mdp, greedy[-1], config.horizon))
+        policies, greedy, stats = zip(*(_solve_and_score(mdp, r_bar @ w, config.alpha, config.horizon) for w in W))
         rho = [decision_occupancy(mdp, pi) for pi in policies]
-        result.history.append(RoundRecord(
+        history.append(RoundRecord(
             vector_returns=np.array([s.vector_return for s in stats]),
             lengths=np.array([s.length for s in stats]),
             end_states=np.array([int(np.argmax(s.end_state)) for s in stats]),
@@ -144,10 +147,8 @@ def moirl(
             admm_converged=admm.converged,
             reward_change=change,
         ))
-        if not np.all(np.isfinite(r_bar)):
-            raise FloatingPointError("The consensus reward is no longer finite; lower the step or raise the penalty.")
-    result.reward, result.policies, result.greedy_policies = r_bar, policies, greedy
-    return result
+    return MOIRLResult(reward=r_bar, preferences=W, policies=list(policies), greedy_policies=list(greedy),
+                       history=history)
 
 
 @dataclass(frozen=True)
@@ -165,8 +166,7 @@ def transfer(mdp: TabularMOMDP, reward: np.ndarray, preferences, alpha: float,
     """Solve soft RL on ωᵀ r for preferences never trained on (the paper's sweep) and score the greedy agents."""
     outcomes = []
     for w in validate_preferences(preferences, dim=mdp.reward_dim):
-        solution = soft_policy_iteration(mdp, np.asarray(reward) @ w, alpha=alpha)
-        stats = episode_statistics(mdp, greedy_policy(mdp, solution.Q), horizon)
+        _, _, stats = _solve_and_score(mdp, np.asarray(reward) @ w, alpha, horizon)
         outcomes.append(TransferOutcome(w, int(np.argmax(stats.end_state)), stats.vector_return, stats.length))
     return outcomes
 
