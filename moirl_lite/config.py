@@ -50,3 +50,11 @@ def seed_everything(seed: int) -> np.random.Generator:
     if torch is not None:
         torch.manual_seed(seed)
     return np.random.default_rng(seed)
+
+
+def project_root():
+    """The repository root, where ``data/`` and ``results/`` live (``MOIRL_ROOT`` overrides)."""
+    from pathlib import Path
+
+    root = os.environ.get("MOIRL_ROOT")
+    return Path(root) if root else Path(__file__).resolve().parent.parent

@@ -121,3 +121,50 @@ def check_reached_treasure(fn: Callable, n_trials: int = 30, seed: int = 0) -> i
         got = tuple(int(x) for x in fn(worlds[key], omega.copy()))
         assert got == expected, f"Trial {trial} ({key[0]} map, γ = {key[1]}, ω = {omega.round(3)}): {expected}, not {got}."
     return _report("reached treasure", n_trials)
+
+
+def check_batch_inverse_bellman(fn: Callable, n_trials: int = 100, seed: int = 0) -> int:
+    """Exercise 4.1: ``fn(q, v_next, done, gamma)`` returns the vector reward r = Q − γ(1 − done)V(s′).
+
+    Arrays are numpy: ``q`` and ``v_next`` shaped (n, B, d) (every preference on the same rows),
+    ``done`` (B,) of 0.0/1.0. Compared with :func:`moirl_lite.agents.inverse_soft_bellman`.
+    """
+    import torch
+
+    from .agents.iq import inverse_soft_bellman
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        n, B, d = (int(x) for x in rng.integers(1, 6, size=3))
+        q, v = rng.normal(size=(n, B, d)), rng.normal(size=(n, B, d))
+        done = (rng.random(B) < 0.4).astype(float)
+        gamma = float(rng.uniform(0.5, 1.0))
+        expected = inverse_soft_bellman(torch.as_tensor(q), torch.as_tensor(v), torch.as_tensor(done), gamma).numpy()
+        got = np.asarray(fn(q.copy(), v.copy(), done.copy(), gamma), dtype=float)
+        assert got.shape == expected.shape, f"Trial {trial}: expected shape {expected.shape}, got {got.shape}."
+        assert np.allclose(got, expected, atol=1e-9), (
+            f"Trial {trial}: with done = {done} and γ = {gamma:.3f} the rewards differ "
+            f"(largest gap {np.abs(got - expected).max():.3g}). Terminal rows do not bootstrap.")
+    return _report("inverse soft Bellman on a batch", n_trials)
+
+
+def check_consensus_penalty(fn: Callable, n_trials: int = 100, seed: int = 0) -> int:
+    """Exercise 4.2: ``fn(rewards, own)`` returns mean over rows of Σ_j ‖r_own − r_j‖₂ (Eq. 8's β term).
+
+    ``rewards`` is numpy (n, B, d), ``own`` (B,) integer preference of each row.
+    """
+    import torch
+
+    from .agents.iq import consensus_penalty
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        n, B, d = int(rng.integers(1, 5)), int(rng.integers(1, 7)), int(rng.integers(1, 4))
+        rewards = rng.normal(size=(n, B, d))
+        own = rng.integers(n, size=B)
+        expected = float(consensus_penalty(torch.as_tensor(rewards), torch.as_tensor(own)))
+        got = float(fn(rewards.copy(), own.copy()))
+        assert np.isclose(got, expected, atol=1e-6), (
+            f"Trial {trial}: n={n}, B={B}, d={d}: expected {expected:.6f}, got {got:.6f}. "
+            f"The norm is Euclidean and not squared; average over rows, sum over preferences j.")
+    return _report("consensus penalty", n_trials)

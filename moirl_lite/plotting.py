@@ -143,3 +143,24 @@ def draw_policy(dst, policy, ax=None, color: str = "#222222", min_prob: float = 
                 ax.arrow(col, row, 0.42 * p * dx, 0.42 * p * dy, head_width=0.12, length_includes_head=True,
                          color=color, lw=1.0)
     return ax
+
+
+def draw_continuous_dst(paths=(), labels: Sequence[str] | None = None, ax=None, title: str | None = None,
+                        colors: Sequence[str] | None = None, alpha: float = 1.0, lw: float = 2.0):
+    """The Deep Sea Treasure map with continuous paths ``(x, y)`` (Chapter 4) drawn on it.
+
+    Position ``(x, y)`` lies in cell ``(floor(y), floor(x))``; the map is the discrete one of
+    :func:`draw_dst`, whose cell ``(row, col)`` is centred at ``(col, row)`` in the picture.
+    """
+    from .envs import make_dst
+
+    ax = draw_dst(make_dst("convex"), ax=ax, title=title)
+    labels = list(labels) if labels is not None else [None] * len(paths)
+    colors = list(colors) if colors is not None else [PALETTE[k % len(PALETTE)] for k in range(len(paths))]
+    for path, label, color in zip(paths, labels, colors):
+        p = np.asarray(path, dtype=float) - 0.5
+        ax.plot(p[:, 0], p[:, 1], "-", lw=lw, color=color, label=label, alpha=alpha)
+        ax.plot(p[-1, 0], p[-1, 1], "o", ms=6, color=color, alpha=alpha)
+    if any(label is not None for label in labels):
+        ax.legend(loc="upper right", framealpha=0.9)
+    return ax

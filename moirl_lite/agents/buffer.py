@@ -1,0 +1,65 @@
+"""Transitions with vector rewards and preference labels, stored as preallocated tensors."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+
+
+@dataclass
+class Batch:
+    """Rows of transitions: ``reward`` is the vector reward (B, d); ``pref`` indexes the training preferences."""
+
+    obs: torch.Tensor
+    act: torch.Tensor
+    reward: torch.Tensor
+    next_obs: torch.Tensor
+    done: torch.Tensor  # 1.0 where the episode terminated (not truncated): no bootstrap from s′
+    pref: torch.Tensor  # long
+
+    def __len__(self) -> int:
+        return self.obs.shape[0]
+
+    @staticmethod
+    def cat(*batches: Batch) -> Batch:
+        return Batch(**{f.name: torch.cat([getattr(b, f.name) for b in batches]) for f in fields(Batch)})
+
+
+class ReplayBuffer:
+    """A ring buffer of transitions; ``sample`` draws uniformly with a torch generator (reproducible)."""
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, reward_dim: int):
+        self.capacity = capacity
+        self.data = {
+            "obs": torch.zeros(capacity, obs_dim),
+            "act": torch.zeros(capacity, act_dim),
+            "reward": torch.zeros(capacity, reward_dim),
+            "next_obs": torch.zeros(capacity, obs_dim),
+            "done": torch.zeros(capacity),
+            "pref": torch.zeros(capacity, dtype=torch.long),
+        }
+        self.size = 0
+        self.pos = 0
+
+    def add(self, obs, act, reward, next_obs, done: bool, pref: int) -> None:
+        for key, value in (("obs", obs), ("act", act), ("reward", reward), ("next_obs", next_obs)):
+            self.data[key][self.pos] = torch.as_tensor(value, dtype=torch.float32)
+        self.data["done"][self.pos] = float(done)
+        self.data["pref"][self.pos] = int(pref)
+        self.pos = (self.pos + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> Batch:
+        if self.size == 0:
+            raise ValueError("Cannot sample from an empty replay buffer.")
+        idx = torch.randint(self.size, (batch_size,), generator=generator)
+        return Batch(**{k: v[idx] for k, v in self.data.items()})
+
+    def state_dict(self) -> dict:
+        return {"data": {k: v[: self.size].clone() for k, v in self.data.items()}, "size": self.size, "pos": self.pos}
+
+    def load_state_dict(self, state: dict) -> None:
+        for k, v in state["data"].items():
+            self.data[k][: len(v)] = v
+        self.size, self.pos = int(state["size"]), int(state["pos"])

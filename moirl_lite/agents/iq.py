@@ -1,0 +1,156 @@
+"""IQ-Learn (Garg et al. 2021) and MOIQ (paper Eq. 6, 8, 9; Algorithm 1), one implementation for both.
+
+MOIQ learns a vector critic Q(s,a,ω) ∈ ℝᵈ for n training preferences at once. On a batch of
+expert rows and policy rows, each labelled with the preference that produced it, it reads off
+every preference's vector reward with the inverse soft Bellman operator,
+
+    r_j(s,a) = (T^π Q_j)(s,a) = Q(s,a,ω_j) − γ(1 − done) V̄(s′,ω_j),   V(s,ω) = Q(s,ã,ω) − α log π(ã|s,ω)·1,
+
+and minimizes the negative of Eq. 8 (all rows annotated):
+
+    − E_expert[ωᵀr]  +  E_μ[ωᵀ(V(s) − γV̄(s′))]  +  c·E_μ[(ωᵀr)²]  +  β·E_μ[Σ_j ‖r_own − r_j‖₂],
+
+where "own" is the row's preference, c = 1/(4·reg_alpha) is the χ² regularizer ψ applied to the
+scalarized reward ωᵀr (the paper's weighted regularizer, A.7), and μ mixes expert and policy
+rows. The actor minimizes Eq. 9, E_μ[α log π(ã|s,ω) − ωᵀQ(s,ã,ω)].
+
+With one preference and β = 0 every term depends on Q only through the scalar ωᵀQ(s,a,ω), so
+this is exactly IQ-Learn's online loss (χ² on all rows, the ``value`` or ``v0`` variant, target
+critic for V(s′)) for the scalar critic ωᵀQ — the "IQ" baseline of Table 5.
+Every preference is evaluated in one forward pass of n·B rows. Taught in Chapter 4.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+
+from ..nets import Actor, VectorCritic, soft_update
+from .buffer import Batch
+
+
+def inverse_soft_bellman(q: torch.Tensor, v_next: torch.Tensor, done: torch.Tensor, gamma: float) -> torch.Tensor:
+    """Vector reward r = Q(s,a) − γ(1 − done)·V(s′) (paper Eq. 3 on a batch), any leading shape.
+
+    ``q`` and ``v_next`` are shaped (..., B, d) and ``done`` (B,). Taught in Chapter 4 (exercise 4.1).
+    """
+    return q - gamma * (1.0 - done)[:, None] * v_next
+
+
+def consensus_penalty(rewards: torch.Tensor, own: torch.Tensor) -> torch.Tensor:
+    """Mean over rows of Σ_j ‖r_own − r_j‖₂ (the β term of Eq. 6/8).
+
+    ``rewards`` is shaped (n, B, d): every training preference's vector reward on the same rows;
+    ``own`` (B,) is each row's preference index. Taught in Chapter 4 (exercise 4.2).
+    """
+    _n, B, _ = rewards.shape
+    r_own = rewards[own, torch.arange(B)]  # (B, d)
+    diff = r_own[None] - rewards  # (n, B, d)
+    return torch.sqrt((diff**2).sum(-1) + 1e-12).sum(0).mean()
+
+
+class MOIQ:
+    """Multi-objective inverse soft-Q learning; with one preference and ``beta=0`` it is IQ-Learn."""
+
+    def __init__(self, obs_dim: int, act_dim: int, preferences, beta: float = 5.0, hidden=(256, 256),
+                 critic_lr: float = 3e-4, actor_lr: float = 3e-5, gamma: float = 0.99, tau: float = 0.005,
+                 alpha: float = 0.01, reg_alpha: float = 0.5, loss: str = "value", use_target: bool = True,
+                 obs_low=None, obs_high=None):
+        if loss not in ("value", "v0"):
+            raise ValueError(f"loss must be 'value' or 'v0', got {loss!r}.")
+        self.preferences = torch.as_tensor(preferences, dtype=torch.float32)
+        _n, d = self.preferences.shape
+        self.beta, self.gamma, self.tau, self.alpha = float(beta), gamma, tau, alpha
+        self.chi2 = 1.0 / (4.0 * reg_alpha)
+        self.loss, self.use_target = loss, use_target
+        self.actor = Actor(obs_dim, act_dim, d, hidden, obs_low, obs_high)
+        self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=actor_lr, foreach=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=critic_lr, foreach=True)
+
+    def forward(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Everything the critic loss needs, in one actor pass and one critic pass of (n + 1)·B rows.
+
+        Returns ``rewards`` r_j(s,a) and ``bootstrap`` γ(1 − done)V̄(s′,ω_j) for every training
+        preference j on every row, each (n, B, d), and ``v`` = V(s, ω_own) for the row's own
+        preference, (B, d), with V(s,ω) = Q(s,ã,ω) − α log π(ã|s,ω)·1 from one sample ã ~ π(·|s,ω).
+        """
+        n, B = len(self.preferences), len(batch)
+        w_own = self.preferences[batch.pref]
+        w_all = self.preferences.repeat_interleave(B, 0)  # rows ordered preference-major
+        rep = lambda x: x.repeat(n, *([1] * (x.dim() - 1)))
+        with torch.no_grad():  # π is fixed while the critic learns (Eq. 8)
+            a, logp = self.actor.sample(torch.cat([rep(batch.next_obs), batch.obs]), torch.cat([w_all, w_own]))
+        v_critic = self.critic_target if self.use_target else self.critic
+        with torch.no_grad() if self.use_target else torch.enable_grad():
+            v_next = v_critic(rep(batch.next_obs), a[: n * B], w_all)[0] - self.alpha * logp[: n * B, None]
+        q = self.critic(torch.cat([rep(batch.obs), batch.obs]), torch.cat([rep(batch.act), a[n * B:]]),
+                        torch.cat([w_all, w_own]))[0]
+        v = q[n * B:] - self.alpha * logp[n * B:, None]
+        q, v_next = q[: n * B].view(n, B, -1), v_next.view(n, B, -1)
+        rewards = inverse_soft_bellman(q, v_next, batch.done, self.gamma)
+        return rewards, q - rewards, v
+
+    def all_rewards(self, batch: Batch) -> torch.Tensor:
+        """r_j(s,a) = (T^π Q_j)(s,a) for every training preference j on every row, (n, B, d)."""
+        return self.forward(batch)[0]
+
+    def critic_loss(self, expert: Batch, policy: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+        """The negative of Eq. 8 on expert rows and policy rows (μ = their union), with its parts."""
+        batch = Batch.cat(expert, policy)
+        is_expert = torch.zeros(len(batch), dtype=torch.bool)
+        is_expert[: len(expert)] = True
+        w = self.preferences[batch.pref]
+        rewards, bootstrap, v = self.forward(batch)
+        rows = torch.arange(len(batch))
+        r_own = rewards[batch.pref, rows]
+        scalar_r = (w * r_own).sum(-1)
+
+        expert_term = scalar_r[is_expert].mean()
+        if self.loss == "value":
+            value_term = (w * (v - bootstrap[batch.pref, rows].detach())).sum(-1).mean()
+        else:  # "v0": (1 − γ) E[V(s0)], expert states standing in for initial states
+            value_term = (1 - self.gamma) * (w * v).sum(-1)[is_expert].mean()
+        chi2_term = self.chi2 * (scalar_r**2).mean()
+        consensus = consensus_penalty(rewards, batch.pref) if self.beta > 0 and len(self.preferences) > 1 \
+            else torch.zeros(())
+        loss = -expert_term + value_term + chi2_term + self.beta * consensus
+        parts = {"critic_loss": loss, "expert_reward": expert_term, "value_term": value_term, "chi2": chi2_term,
+                 "consensus": consensus, "policy_reward": scalar_r[~is_expert].mean() if (~is_expert).any() else 0.0}
+        return loss, {k: float(torch.as_tensor(v).detach()) for k, v in parts.items()}
+
+    def actor_loss(self, batch: Batch) -> torch.Tensor:
+        """Eq. 9: E_μ[α log π(ã|s,ω) − ωᵀQ(s,ã,ω)]."""
+        w = self.preferences[batch.pref]
+        a, logp = self.actor.sample(batch.obs, w)
+        q = (self.critic(batch.obs, a, w)[0] * w).sum(-1)
+        return (self.alpha * logp - q).mean()
+
+    def update(self, expert: Batch, policy: Batch) -> dict[str, float]:
+        loss, info = self.critic_loss(expert, policy)
+        self.critic_opt.zero_grad()
+        loss.backward()
+        self.critic_opt.step()
+        self.critic.requires_grad_(False)  # Eq. 9 moves π only; skip the critic's parameter gradients
+        actor_loss = self.actor_loss(Batch.cat(expert, policy))
+        self.critic.requires_grad_(True)
+        self.actor_opt.zero_grad()
+        actor_loss.backward()
+        self.actor_opt.step()
+        if self.use_target:
+            soft_update(self.critic_target, self.critic, self.tau)
+        info["actor_loss"] = actor_loss.item()
+        return info
+
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in ("actor", "critic", "critic_target", "actor_opt", "critic_opt"):
+            getattr(self, name).load_state_dict(state[name])

@@ -1,0 +1,90 @@
+"""Soft actor-critic conditioned on a preference ω (Haarnoja et al. 2018), with a vector critic.
+
+The critic learns Q(s,a,ω) ∈ ℝᵈ by the vector soft Bellman backup
+``y = r + γ(1 − done)(Q̄(s′,a′,ω) − α log π(a′|s′,ω)·1)``; the actor minimizes
+``α log π(a|s,ω) − ωᵀQ(s,a,ω)``. Since ω sums to one, ωᵀ of the backup is the ordinary scalar
+SAC backup of the reward ωᵀr. Used to train the paper's experts (one per preference, A.7).
+Taught in Chapter 4.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+
+from ..nets import Actor, VectorCritic, soft_update
+from .buffer import Batch
+
+
+class SAC:
+    """Preference-conditioned SAC with twin vector critics and (by default) a learned temperature."""
+
+    def __init__(self, obs_dim: int, act_dim: int, preferences, hidden=(256, 256), lr: float = 3e-4,
+                 gamma: float = 0.99, tau: float = 0.005, alpha: float = 0.2, learn_alpha: bool = True,
+                 obs_low=None, obs_high=None):
+        self.preferences = torch.as_tensor(preferences, dtype=torch.float32)
+        d = self.preferences.shape[1]
+        self.actor = Actor(obs_dim, act_dim, d, hidden, obs_low, obs_high)
+        self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=2, obs_low=obs_low, obs_high=obs_high)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.log_alpha = torch.tensor(float(alpha)).log().requires_grad_(learn_alpha)
+        self.learn_alpha = learn_alpha
+        self.target_entropy = -float(act_dim)
+        self.gamma, self.tau = gamma, tau
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=lr, foreach=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=lr, foreach=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr, foreach=True)
+
+    @property
+    def alpha(self) -> float:
+        return float(self.log_alpha.detach().exp())
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        w = self.preferences[batch.pref]
+        alpha = self.log_alpha.exp().detach()
+        with torch.no_grad():
+            a2, logp2 = self.actor.sample(batch.next_obs, w)
+            q2 = self.critic_target(batch.next_obs, a2, w)  # (2, B, d)
+            pick = (q2 * w).sum(-1).argmin(0)  # the head with the smaller ωᵀQ, per row
+            q2 = q2[pick, torch.arange(len(batch))]
+            y = batch.reward + self.gamma * (1 - batch.done)[:, None] * (q2 - alpha * logp2[:, None])
+        critic_loss = ((self.critic(batch.obs, batch.act, w) - y) ** 2).sum(-1).mean()
+        self.critic_opt.zero_grad()
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        a, logp = self.actor.sample(batch.obs, w)
+        self.critic.requires_grad_(False)  # the actor step moves π only
+        q = (self.critic(batch.obs, a, w) * w).sum(-1).min(0).values
+        self.critic.requires_grad_(True)
+        actor_loss = (alpha * logp - q).mean()
+        self.actor_opt.zero_grad()
+        actor_loss.backward()
+        self.actor_opt.step()
+
+        if self.learn_alpha:
+            alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
+            self.alpha_opt.zero_grad()
+            alpha_loss.backward()
+            self.alpha_opt.step()
+        soft_update(self.critic_target, self.critic, self.tau)
+        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "alpha": self.alpha}
+
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(), "log_alpha": self.log_alpha.detach().clone(),
+            "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+            "alpha_opt": self.alpha_opt.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.alpha_opt.load_state_dict(state["alpha_opt"])

@@ -1,0 +1,180 @@
+"""``python -m moirl_lite``: train experts, collect demonstrations, train MOIQ / IQ / BC, evaluate, sweep.
+
+Every command writes a results file (JSON) with provenance: the command line, the full config,
+the seed, the git commit, the wall time, the machine and library versions. Training commands
+checkpoint into ``--run-dir`` and resume from it when run again. Options come from flags or from
+``--config file.json`` (flags win). Taught in Chapter 4; the exact commands behind the book's
+results are in ``results/README.md``.
+
+  python -m moirl_lite train-expert --preference 0.9,0.1 --steps 20000 --out data/dst/expert_0.pt
+  python -m moirl_lite collect --experts data/dst/expert_*.pt --episodes 10 --out data/dst/demos.npz
+  python -m moirl_lite train --algo moiq --demos data/dst/demos.npz --seed 0 --results results/dst/moiq_s0.json
+  python -m moirl_lite evaluate --actor runs/moiq_s0/actor.pt --demos data/dst/demos.npz --results r.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import fields
+from pathlib import Path
+
+import torch
+
+from .demos import Demonstrations
+from .experiment import (
+    actor_meta,
+    collect_from_experts,
+    learn_from_demos,
+    save_trained_actor,
+    score_policy,
+    sweep_policy,
+)
+from .nets import load_actor, save_actor
+from .provenance import provenance, write_results
+from .train import TrainConfig, train
+
+
+def _preferences(text: str) -> list[list[float]]:
+    """``"0.9,0.1;0.5,0.5"`` → [[0.9, 0.1], [0.5, 0.5]]."""
+    return [[float(x) for x in part.split(",")] for part in text.split(";") if part.strip()]
+
+
+def _config(args, **overrides) -> TrainConfig:
+    values = json.loads(Path(args.config).read_text()) if getattr(args, "config", None) else {}
+    for f in fields(TrainConfig):
+        flag = getattr(args, f.name, None)
+        if flag is not None:
+            values[f.name] = flag
+    values.update(overrides)
+    return TrainConfig(**values)
+
+
+def _add_train_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="JSON file with TrainConfig fields; flags override it")
+    p.add_argument("--env-id", dest="env_id")
+    p.add_argument("--steps", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--hidden", type=lambda s: tuple(int(x) for x in s.split(",")))
+    p.add_argument("--batch-size", dest="batch_size", type=int)
+    p.add_argument("--warmup", type=int)
+    p.add_argument("--alpha", type=float)
+    p.add_argument("--beta", type=float)
+    p.add_argument("--actor-lr", dest="actor_lr", type=float)
+    p.add_argument("--critic-lr", dest="critic_lr", type=float)
+    p.add_argument("--lr", type=float)
+    p.add_argument("--iq-loss", dest="iq_loss", choices=["value", "v0"])
+    p.add_argument("--eval-every", dest="eval_every", type=int)
+    p.add_argument("--eval-episodes", dest="eval_episodes", type=int)
+    p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int)
+    p.add_argument("--run-dir", dest="run_dir", help="checkpoints go here; an existing checkpoint is resumed")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def cmd_train_expert(args) -> dict:
+    config = _config(args, algo="sac", preferences=_preferences(args.preference),
+                     random_start=not args.fixed_start)
+    result = train(config, run_dir=args.run_dir, progress=not args.no_progress)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    save_trained_actor(result, args.out)
+    return {"config": config, "results": {"history": result.history, "actor": args.out,
+                                          "train_wall_time_s": result.wall_time}}
+
+
+def cmd_collect(args) -> dict:
+    experts = []
+    for path in args.experts:
+        actor, meta = load_actor(path)
+        experts.append((actor, meta["preferences"][0]))
+        env_id = meta["env_id"]
+    demos = collect_from_experts(experts, env_id, args.episodes, args.seed, args.deterministic)
+    demos.save(args.out)
+    R = demos.vector_returns()
+    return {"config": {"experts": args.experts, "episodes": args.episodes, "seed": args.seed,
+                       "deterministic": args.deterministic},
+            "results": {"demos": args.out, "vector_returns": R, "lengths": demos.lengths,
+                        "preference": demos.preference}}
+
+
+def cmd_train(args) -> dict:
+    demos = Demonstrations.load(args.demos)
+    overrides = {"algo": args.algo}
+    if args.preferences:
+        overrides["preferences"] = _preferences(args.preferences)
+    config = _config(args, **overrides)
+    result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
+                                   sweep=not args.no_sweep, keep_paths=args.keep_paths)
+    if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
+        Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
+        save_actor(result.best_actor_module, args.actor_out, actor_meta(config))
+    return {"config": config, "results": out}
+
+
+def cmd_evaluate(args) -> dict:
+    actor, meta = load_actor(args.actor)
+    demos = Demonstrations.load(args.demos, env_id=meta["env_id"])
+    out = {"scores": score_policy(actor, meta["env_id"], meta["preferences"], demos, args.episodes)}
+    if not args.no_sweep:
+        out["sweep"] = sweep_policy(actor, meta["env_id"])
+    return {"config": {"actor": args.actor, "demos": args.demos, "episodes": args.episodes, "meta": meta},
+            "results": out}
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m moirl_lite", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("train-expert", help="SAC expert for one preference (paper A.7)")
+    _add_train_flags(p)
+    p.add_argument("--preference", required=True, help="e.g. 0.9,0.1")
+    p.add_argument("--fixed-start", action="store_true", help="no exploring starts")
+    p.add_argument("--out", required=True, help="where to save the expert's actor (.pt)")
+    p.set_defaults(func=cmd_train_expert)
+
+    p = sub.add_parser("collect", help="demonstrations from saved experts")
+    p.add_argument("--experts", nargs="+", required=True)
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--deterministic", action="store_true", help="expert's mean action instead of sampling")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_collect)
+
+    p = sub.add_parser("train", help="MOIQ, IQ or BC from demonstrations")
+    _add_train_flags(p)
+    p.add_argument("--algo", choices=["moiq", "iq", "bc"], required=True)
+    p.add_argument("--demos", required=True)
+    p.add_argument("--preferences", help="training preferences, e.g. '0.9,0.1;0.5,0.5;0.1,0.9' (IQ: one)")
+    p.add_argument("--no-sweep", action="store_true")
+    p.add_argument("--actor-out", dest="actor_out", help="save the best network here (.pt)")
+    p.add_argument("--keep-paths", dest="keep_paths", action="store_true",
+                   help="store one evaluation episode's observations per preference (small envs only)")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="score a saved actor: returns, normalized return, transfer sweep")
+    p.add_argument("--actor", required=True)
+    p.add_argument("--demos", required=True)
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--no-sweep", action="store_true")
+    p.set_defaults(func=cmd_evaluate)
+
+    for p in sub.choices.values():
+        p.add_argument("--results", help="results file (JSON) to write")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser().parse_args(argv)
+    torch.set_num_threads(1)  # small networks: one thread is fastest, and runs can go side by side
+    start = time.perf_counter()
+    out = args.func(args)
+    config = out["config"]
+    config = config.to_dict() if isinstance(config, TrainConfig) else config
+    if args.results:
+        block = provenance(config, config.get("seed"), time.perf_counter() - start,
+                           ["python", "-m", "moirl_lite", *argv])
+        write_results(args.results, out["results"], block)
+        print(f"wrote {args.results}")
+    return 0

@@ -1,0 +1,105 @@
+"""Rolling out policies: vector returns per preference, normalized return, the transfer sweep (Tables 2/3/5/6).
+
+Taught in Chapter 4. A policy is anything with ``act(obs, ω) -> action``: a trained actor through
+:func:`actor_policy`, or :func:`random_policy`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .envs.preference import PreferenceEnv, make_env
+from .metrics import expected_utility, hypervolume, normalized_return
+from .preferences import validate_preference
+
+Policy = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def actor_policy(actor, deterministic: bool = True) -> Policy:
+    """Wrap an :class:`~moirl_lite.nets.Actor` as ``act(obs, ω)``; deterministic = tanh(mean)."""
+
+    def act(obs, pref):
+        with torch.no_grad():
+            o = torch.as_tensor(obs, dtype=torch.float32)[None]
+            w = torch.as_tensor(pref, dtype=torch.float32)[None]
+            a = actor.mode(o, w) if deterministic else actor.sample(o, w)[0]
+        return a[0].numpy()
+
+    return act
+
+
+def random_policy(action_space, seed: int = 0) -> Policy:
+    """Uniformly random actions (the "random" end of the normalized return)."""
+    rng = np.random.default_rng(seed)
+    return lambda obs, pref: rng.uniform(action_space.low, action_space.high).astype(np.float32)
+
+
+@dataclass
+class Rollouts:
+    """Episodes of one policy under one preference."""
+
+    preference: np.ndarray
+    vector_returns: np.ndarray  # (episodes, d), undiscounted
+    lengths: np.ndarray
+    paths: list  # observations of each episode, (length + 1, obs_dim)
+
+    @property
+    def scalar_returns(self) -> np.ndarray:
+        return self.vector_returns @ self.preference
+
+    @property
+    def mean_vector_return(self) -> np.ndarray:
+        return self.vector_returns.mean(0)
+
+
+def rollout(policy: Policy, env_id: str, preference, episodes: int = 10, seed: int = 0,
+            env_kwargs: dict | None = None, keep_paths: bool = False) -> Rollouts:
+    """Run ``episodes`` episodes of ``policy`` under ω and record vector returns (and paths)."""
+    env = PreferenceEnv(make_env(env_id, **(env_kwargs or {})), preference)
+    w = env.preference
+    returns, lengths, paths = [], [], []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        path = [obs]
+        while True:
+            obs, _, terminated, truncated, info = env.step(policy(obs, w))
+            path.append(obs)
+            if terminated or truncated:
+                returns.append(info["episode"]["vector_return"])
+                lengths.append(info["episode"]["length"])
+                break
+        if keep_paths:
+            paths.append(np.array(path))
+    env.close()
+    return Rollouts(w, np.array(returns), np.array(lengths), paths)
+
+
+def evaluate(policy: Policy, env_id: str, preferences, episodes: int = 10, seed: int = 10_000) -> list[Rollouts]:
+    """:func:`rollout` for each preference (evaluation seeds are disjoint from training seeds)."""
+    return [rollout(policy, env_id, w, episodes, seed) for w in np.atleast_2d(preferences)]
+
+
+def normalized_scores(agent: list[Rollouts], random: list[Rollouts], expert_scores) -> np.ndarray:
+    """Normalized return per preference, (R − R_random)/(R_expert − R_random), on ωᵀ-scalarized returns.
+
+    The convention of the paper's Tables 2 and 5: 0 is random, 1 is the expert (the mean of its
+    demonstrations).
+    """
+    return np.array([normalized_return(a.scalar_returns.mean(), r.scalar_returns.mean(), e)
+                     for a, r, e in zip(agent, random, np.asarray(expert_scores, dtype=float))])
+
+
+def transfer(policy: Policy, env_id: str, weights, ref, episodes: int = 10, seed: int = 20_000) -> dict:
+    """The transfer sweep (paper Figure 3, Tables 3 and 6): mean vector return for each ω of ``weights``.
+
+    Returns ``points`` (len(weights), d), the hypervolume of their non-dominated set with respect
+    to ``ref`` and the expected utility (EUM) over ``weights``.
+    """
+    weights = np.array([validate_preference(w) for w in weights])
+    points = np.array([rollout(policy, env_id, w, episodes, seed).mean_vector_return for w in weights])
+    return {"weights": weights, "points": points, "hv": hypervolume(points, ref),
+            "eum": expected_utility(points, weights)}

@@ -1,0 +1,146 @@
+"""Whole experiments as the command line and the book run them: experts → demonstrations → learners → results.
+
+Each function returns plain data (lists, floats) ready for a results file; nothing is printed.
+Taught in Chapter 4.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .demos import Demonstrations, collect_demonstrations
+from .envs.preference import make_env
+from .evaluate import actor_policy, evaluate, normalized_scores, random_policy, transfer
+from .nets import save_actor
+from .preferences import transfer_sweep
+from .train import TrainConfig, TrainResult, train
+
+#: Reference points for the hypervolume of each environment's transfer sweep (below every return).
+HV_REFERENCE = {"moirl_lite/ContinuousDST-v0": [0.0, -25.0]}
+
+
+def actor_meta(config: TrainConfig, env_id: str | None = None) -> dict:
+    env = make_env(env_id or config.env_id)
+    meta = {"obs_dim": env.observation_space.shape[0], "act_dim": env.action_space.shape[0],
+            "pref_dim": len(config.preferences[0]), "hidden": list(config.hidden),
+            "obs_low": env.observation_space.low.tolist(), "obs_high": env.observation_space.high.tolist(),
+            "env_id": config.env_id, "preferences": config.preferences, "algo": config.algo, "seed": config.seed}
+    env.close()
+    return meta
+
+
+def save_trained_actor(result: TrainResult, path) -> None:
+    save_actor(result.agent.actor, path, actor_meta(result.config))
+
+
+def random_scores(env_id: str, preferences, episodes: int = 100, seed: int = 0) -> list[float]:
+    """Mean ωᵀ-return of uniformly random actions for each preference (the 0 of normalized return)."""
+    env = make_env(env_id)
+    policy = random_policy(env.action_space, seed)
+    env.close()
+    return [float(r.scalar_returns.mean()) for r in evaluate(policy, env_id, preferences, episodes, seed)]
+
+
+def expert_scores(demos: Demonstrations, preferences) -> list[float]:
+    """Mean ωᵀ-return of each preference's demonstrations (the 1 of normalized return, Table 5)."""
+    R = demos.vector_returns()
+    scores = []
+    for w in np.asarray(preferences, dtype=float):
+        mine = np.all(np.isclose(demos.preference, w), axis=1)
+        if not mine.any():
+            raise ValueError(f"No demonstrations for preference {w.tolist()}.")
+        scores.append(float((R[mine] @ w).mean()))
+    return scores
+
+
+def collect_from_experts(experts: list, env_id: str, episodes: int = 10, seed: int = 0,
+                         deterministic: bool = False) -> Demonstrations:
+    """Demonstrations from ``[(actor, ω), ...]``: ``episodes`` per expert, labelled with its ω."""
+    from .demos import concatenate
+
+    sets = [collect_demonstrations(actor_policy(actor, deterministic), env_id, w, episodes, seed + 1000 * i)
+            for i, (actor, w) in enumerate(experts)]
+    return concatenate(*sets)
+
+
+def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episodes: int = 10,
+                 random: list[float] | None = None, keep_paths: bool = False) -> dict:
+    """Vector and scalar returns per preference and the normalized return against random and expert.
+
+    ``keep_paths`` adds each preference's first evaluation episode as a list of observations.
+    """
+    from .evaluate import rollout
+
+    rolls = [rollout(actor_policy(actor), env_id, w, episodes, 10_000, keep_paths=keep_paths) for w in preferences]
+    random = random if random is not None else random_scores(env_id, preferences)
+    expert = expert_scores(demos, preferences)
+
+    class _R:  # normalized_scores wants objects with scalar_returns
+        def __init__(self, v):
+            self.scalar_returns = np.array([v])
+
+    norm = normalized_scores(rolls, [_R(r) for r in random], expert)
+    return {"preferences": np.asarray(preferences).tolist(),
+            "vector_return": [r.mean_vector_return.tolist() for r in rolls],
+            "scalar_return": [float(r.scalar_returns.mean()) for r in rolls],
+            "length": [float(r.lengths.mean()) for r in rolls],
+            "random_score": random, "expert_score": expert, "normalized_return": norm.tolist(),
+            **({"paths": [r.paths[0].tolist() for r in rolls]} if keep_paths else {})}
+
+
+def sweep_policy(actor, env_id: str, episodes: int = 5) -> dict:
+    """The paper's transfer sweep ω = [1 − 0.05i, 0.05i], i = 1..19, with HV and EUM (Tables 3, 6)."""
+    out = transfer(actor_policy(actor), env_id, transfer_sweep(), HV_REFERENCE[env_id], episodes)
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else float(v)) for k, v in out.items()}
+
+
+def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
+                     sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False) -> tuple[TrainResult, dict]:
+    """Train MOIQ / IQ / BC on ``demos`` and score it: per-preference returns, normalized return, sweep.
+
+    Scores are reported twice: for the final network (``final``) and for the network of the
+    periodic evaluation with the highest mean normalized return (``best``, the protocol of the
+    paper's Table 5 and Figure 3). The transfer sweep uses the best network. For IQ
+    (single-objective) pass one preference in ``config.preferences``.
+    """
+    import copy
+
+    torch.set_num_threads(1)
+    random = random_scores(config.env_id, config.preferences)
+    expert = expert_scores(demos, config.preferences)
+
+    def mean_normalized(row):
+        return float(np.mean([(s - r) / (e - r) for s, r, e in zip(row["scalar_return"], random, expert)]))
+
+    result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
+    episodes = config.eval_episodes
+    final = score_policy(result.agent.actor, config.env_id, config.preferences, demos, episodes, random, keep_paths)
+    best_actor = copy.deepcopy(result.agent.actor)
+    if result.best_actor is not None:
+        best_actor.load_state_dict(result.best_actor)
+    best = score_policy(best_actor, config.env_id, config.preferences, demos, episodes, random, keep_paths)
+    out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
+           "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time}
+    if sweep:
+        out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
+    result.best_actor_module = best_actor
+    return result, out
+
+
+def read_runs(pattern: str, root=None) -> list[dict]:
+    """All results files matching ``pattern`` under ``root/results`` (sorted), read with provenance."""
+    from .config import project_root
+    from .provenance import read_results
+
+    base = (project_root() if root is None else root) / "results"
+    paths = sorted(base.glob(pattern))
+    if not paths:
+        raise FileNotFoundError(f"No results files match {base / pattern}; see results/README.md for the commands.")
+    return [dict(read_results(p), path=str(p)) for p in paths]
+
+
+def mean_std(values) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and (population) standard deviation over the first axis, as the paper's tables report."""
+    v = np.asarray(values, dtype=float)
+    return v.mean(0), v.std(0)

@@ -1,0 +1,114 @@
+"""Networks conditioned on a preference ω: a tanh-Gaussian actor π(a|s,ω) and a vector critic Q(s,a,ω) ∈ ℝᵈ.
+
+Both take ω as an extra input, which is how one network serves every preference (paper A.1:
+"Q(s,a,ω_i) ≈ Q_i(s,a)", "π(s,a,ω_i) ≈ π_i(s,a)"). Observations from a bounded box are mapped to
+[-1, 1] first. Taught in Chapter 4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+
+
+def mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(n_in, width), nn.ReLU()]
+        n_in = width
+    layers.append(nn.Linear(n_in, n_out))
+    return nn.Sequential(*layers)
+
+
+class ObsScaler(nn.Module):
+    """Affine map of a bounded observation box onto [-1, 1]; identity where a bound is infinite."""
+
+    def __init__(self, low=None, high=None, dim: int | None = None):
+        super().__init__()
+        if low is None:
+            low, high = -np.ones(dim), np.ones(dim)
+        low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        finite = np.isfinite(low) & np.isfinite(high) & (high > low)
+        center = np.where(finite, (high + low) / 2, 0.0)
+        half = np.where(finite, (high - low) / 2, 1.0)
+        self.register_buffer("center", torch.as_tensor(center, dtype=torch.float32))
+        self.register_buffer("halfwidth", torch.as_tensor(half, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs - self.center) / self.halfwidth
+
+
+class Actor(nn.Module):
+    """π(a | s, ω): a Gaussian squashed by tanh into the action box [-1, 1]^|A| (Haarnoja et al. 2018)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, pref_dim: int, hidden=(256, 256), obs_low=None, obs_high=None):
+        super().__init__()
+        self.scale = ObsScaler(obs_low, obs_high, obs_dim)
+        self.net = mlp(obs_dim + pref_dim, 2 * act_dim, tuple(hidden))
+        self.act_dim = act_dim
+
+    def _dist(self, obs, pref):
+        mean, log_std = self.net(torch.cat([self.scale(obs), pref], -1)).chunk(2, -1)
+        return mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def sample(self, obs: torch.Tensor, pref: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterized action and its log-probability log π(a|s,ω), shaped (B, |A|) and (B,)."""
+        mean, log_std = self._dist(obs, pref)
+        std = log_std.exp()
+        u = mean + std * torch.randn_like(mean)
+        a = torch.tanh(u)
+        log_gauss = (-0.5 * ((u - mean) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        log_jacobian = (2 * (math.log(2) - u - nn.functional.softplus(-2 * u))).sum(-1)
+        return a, log_gauss - log_jacobian
+
+    def mode(self, obs: torch.Tensor, pref: torch.Tensor) -> torch.Tensor:
+        """The deterministic action tanh(mean), used for evaluation and behaviour cloning."""
+        return torch.tanh(self._dist(obs, pref)[0])
+
+
+class VectorCritic(nn.Module):
+    """Q(s, a, ω) ∈ ℝᵈ, with ``heads`` independent copies (2 for SAC's clipped double Q).
+
+    ``forward`` returns shape ``(heads, B, d)``.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, pref_dim: int, reward_dim: int, hidden=(256, 256),
+                 heads: int = 1, obs_low=None, obs_high=None):
+        super().__init__()
+        self.scale = ObsScaler(obs_low, obs_high, obs_dim)
+        self.heads = nn.ModuleList(mlp(obs_dim + act_dim + pref_dim, reward_dim, tuple(hidden)) for _ in range(heads))
+
+    def forward(self, obs, act, pref) -> torch.Tensor:
+        x = torch.cat([self.scale(obs), act, pref], -1)
+        return torch.stack([head(x) for head in self.heads])
+
+
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """Polyak averaging θ_target ← (1 − τ) θ_target + τ θ."""
+    with torch.no_grad():
+        for t, s in zip(target.parameters(), source.parameters()):
+            t.lerp_(s, tau)
+
+
+def save_actor(actor: Actor, path, meta: dict) -> None:
+    """Save an actor's weights and what is needed to rebuild it (``meta`` must hold plain values)."""
+    import json
+
+    torch.save({"actor": actor.state_dict(), "meta": json.dumps(meta)}, path)
+
+
+def load_actor(path) -> tuple[Actor, dict]:
+    """Rebuild an actor saved by :func:`save_actor` (``torch.load(weights_only=True)``)."""
+    import json
+
+    state = torch.load(path, weights_only=True)
+    meta = json.loads(state["meta"])
+    actor = Actor(meta["obs_dim"], meta["act_dim"], meta["pref_dim"], tuple(meta["hidden"]),
+                  meta.get("obs_low"), meta.get("obs_high"))
+    actor.load_state_dict(state["actor"])
+    return actor.eval(), meta

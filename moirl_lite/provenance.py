@@ -1,0 +1,89 @@
+"""Results files that say where they came from: command, config, seed, git commit, wall time, machine, versions.
+
+Every number the book prints from a long run is read from such a file (Chapter 0 explains the
+convention). ``write_results`` writes JSON; ``read_results`` reads it back and checks the
+provenance block is there.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+PACKAGES = ("moirl_lite", "torch", "numpy", "gymnasium", "mo-gymnasium", "mujoco", "cvxpy")
+
+
+def git_commit() -> dict:
+    """The commit of the checkout the library runs from, and whether it had uncommitted changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, check=False,
+                                    capture_output=True, text=True, timeout=10).stdout.strip())
+        return {"commit": commit, "dirty": dirty}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": "unknown", "dirty": None}
+
+
+def machine() -> dict:
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(), "python": sys.version.split()[0]}
+
+
+def versions() -> dict:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def provenance(config: dict, seed: int | None, wall_time_s: float, command: list[str] | None = None) -> dict:
+    return {"command": command if command is not None else sys.argv, "config": config, "seed": seed,
+            "git": git_commit(), "wall_time_s": round(float(wall_time_s), 2), "machine": machine(),
+            "versions": versions(), "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def write_results(path, results: dict, provenance_block: dict) -> Path:
+    """Write ``results`` plus its ``provenance`` as JSON (atomically)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(_plain({"results": results, "provenance": provenance_block}), indent=1))
+    tmp.replace(path)
+    return path
+
+
+def read_results(path) -> dict:
+    """Read a results file; ``ValueError`` naming the file if it is not one."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a readable results file ({err}).") from None
+    if not isinstance(data, dict) or "results" not in data or "provenance" not in data:
+        raise ValueError(f"{path}: a results file needs 'results' and 'provenance'.")
+    return data

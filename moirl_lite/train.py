@@ -1,0 +1,264 @@
+"""One training loop for every agent: collect, update, evaluate, checkpoint, resume (Algorithm 1's outer loop).
+
+``train(config, demos)`` runs SAC (experts, from the environment's reward), MOIQ / IQ (from
+demonstrations, never the environment's reward) or BC (from demonstrations, no environment).
+Episodes cycle through the training preferences, as in Algorithm 1. Every ``checkpoint_every``
+steps, at the next episode boundary, the whole state is written to ``run_dir/checkpoint.pt``
+(networks, optimizers, replay buffer, every random generator, history); a later call with the
+same ``run_dir`` resumes from it and ends exactly where an uninterrupted run would. A NaN or
+infinite loss stops training with :class:`TrainingDiverged`, naming the step; the last
+checkpoint is left untouched. Taught in Chapter 4.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from .agents import BC, MOIQ, SAC, Batch, ReplayBuffer
+from .demos import Demonstrations
+from .envs.preference import PreferenceEnv, make_env
+from .evaluate import actor_policy, evaluate
+from .preferences import validate_preferences
+
+ALGOS = ("sac", "moiq", "iq", "bc")
+
+
+class TrainingDiverged(RuntimeError):
+    """A loss became NaN or infinite."""
+
+
+@dataclass
+class TrainConfig:
+    """Everything a run depends on. ``preferences`` are the training preferences ω_1..ω_n."""
+
+    algo: str = "moiq"
+    env_id: str = "moirl_lite/ContinuousDST-v0"
+    preferences: list = field(default_factory=lambda: [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]])
+    steps: int = 30_000  # environment steps (gradient steps for BC)
+    seed: int = 0
+    hidden: tuple = (256, 256)
+    batch_size: int = 256  # policy rows; MOIQ/IQ add as many expert rows
+    warmup: int = 1_000  # uniformly random actions before learning starts
+    buffer_size: int = 1_000_000
+    gamma: float = 0.99
+    tau: float = 0.005
+    # SAC
+    lr: float = 3e-4
+    alpha: float = 0.2  # SAC: initial temperature; MOIQ/IQ: fixed temperature
+    learn_alpha: bool = True
+    random_start: bool = False  # exploring starts (only ContinuousDST understands this)
+    # MOIQ / IQ
+    beta: float = 5.0
+    critic_lr: float = 3e-4
+    actor_lr: float = 3e-5
+    reg_alpha: float = 0.5
+    iq_loss: str = "value"
+    # bookkeeping
+    eval_every: int = 5_000
+    eval_episodes: int = 5
+    checkpoint_every: int = 5_000
+
+    def __post_init__(self):
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}.")
+        self.preferences = validate_preferences(self.preferences).tolist()
+        self.hidden = tuple(int(h) for h in self.hidden)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class TrainResult:
+    config: TrainConfig
+    agent: object
+    history: list  # one dict per evaluation: step, per-preference mean vector and scalar returns
+    losses: list  # (step, info) every 1 000 updates
+    wall_time: float
+    resumed_from: int | None
+    best_step: int | None = None  # the evaluation with the highest ``score`` (the paper's "best model")
+    best_actor: dict | None = None  # that actor's state_dict
+
+
+def build_agent(config: TrainConfig, obs_space, act_space):
+    """The agent named by ``config.algo`` for these spaces."""
+    kw = {"hidden": config.hidden, "obs_low": obs_space.low, "obs_high": obs_space.high}
+    dims = (obs_space.shape[0], act_space.shape[0], config.preferences)
+    if config.algo == "sac":
+        return SAC(*dims, lr=config.lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
+                   learn_alpha=config.learn_alpha, **kw)
+    if config.algo in ("moiq", "iq"):
+        return MOIQ(*dims, beta=config.beta if config.algo == "moiq" else 0.0, critic_lr=config.critic_lr,
+                    actor_lr=config.actor_lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
+                    reg_alpha=config.reg_alpha, loss=config.iq_loss, **kw)
+    return BC(*dims, lr=config.lr, **kw)
+
+
+def expert_batch_source(demos: Demonstrations, preferences) -> Batch:
+    """All demonstration steps as one :class:`Batch`, labelled by their annotated preference."""
+    pref = demos.preference_index(preferences, "label")[demos.episode_index()]
+    t = lambda x: torch.as_tensor(x, dtype=torch.float32)
+    return Batch(t(demos.obs), t(demos.act), t(demos.reward), t(demos.next_obs),
+                 t(demos.terminated), torch.as_tensor(pref, dtype=torch.long))
+
+
+def sample_balanced(source: Batch, batch_size: int, n_prefs: int, generator: torch.Generator) -> Batch:
+    """``batch_size`` rows with (as nearly as possible) equal numbers from each preference."""
+    idx = []
+    for j in range(n_prefs):
+        rows = torch.nonzero(source.pref == j).flatten()
+        if len(rows) == 0:
+            continue
+        k = batch_size // n_prefs + (1 if j < batch_size % n_prefs else 0)
+        idx.append(rows[torch.randint(len(rows), (k,), generator=generator)])
+    idx = torch.cat(idx)
+    return Batch(**{k: getattr(source, k)[idx] for k in Batch.__dataclass_fields__})
+
+
+def _check_finite(info: dict, step: int, config: TrainConfig) -> None:
+    bad = {k: v for k, v in info.items() if not math.isfinite(v)}
+    if bad:
+        raise TrainingDiverged(f"{config.algo} loss became non-finite at step {step}: {bad}. "
+                               f"Training stopped; the last checkpoint (if any) is untouched.")
+
+
+def _eval_row(agent, config: TrainConfig, step: int) -> dict:
+    rolls = evaluate(actor_policy(agent.actor), config.env_id, config.preferences, config.eval_episodes)
+    return {"step": step,
+            "vector_return": [r.mean_vector_return.tolist() for r in rolls],
+            "scalar_return": [float(r.scalar_returns.mean()) for r in rolls],
+            "length": [float(r.lengths.mean()) for r in rolls]}
+
+
+def save_checkpoint(path: Path, state: dict) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)  # atomic: an interrupted save never leaves a half-written checkpoint
+
+
+def load_checkpoint(path: Path) -> dict:
+    return torch.load(path, weights_only=True)
+
+
+def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None, progress: bool = True,
+          stop_after: int | None = None, score=None) -> TrainResult:
+    """Train ``config.algo``; resume from ``run_dir/checkpoint.pt`` if it exists (see module docstring).
+
+    ``score(history_row) -> float`` ranks the periodic evaluations; the actor of the best one is
+    kept as ``best_actor`` (the paper's Table 5 reports "the best-performance model").
+    ``stop_after`` ends the call after that many steps of this call without a final checkpoint,
+    as an interruption would (used by the tests of resume).
+    """
+    start_time = time.perf_counter()
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    sampler = torch.Generator().manual_seed(config.seed)
+    W = np.asarray(config.preferences)
+    n = len(W)
+    env = PreferenceEnv(make_env(config.env_id), W[0])
+    if env.reward_dim != W.shape[1] and config.algo == "sac":
+        raise ValueError(f"{config.env_id} has {env.reward_dim} objectives but preferences have {W.shape[1]}.")
+    agent = build_agent(config, env.observation_space, env.action_space)
+    expert = None
+    if config.algo != "sac":
+        if demos is None:
+            raise ValueError(f"{config.algo} learns from demonstrations; pass demos=.")
+        if demos.env_id != config.env_id:
+            raise ValueError(f"Demonstrations are from {demos.env_id!r}, the run is on {config.env_id!r}.")
+        if config.algo == "iq":  # IQ-Learn sees only its own preference's demonstrations
+            if n != 1:
+                raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
+            demos = demos.select(np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1)))
+        expert = expert_batch_source(demos, W)
+    buffer = ReplayBuffer(min(config.buffer_size, config.steps), env.observation_space.shape[0],
+                          env.action_space.shape[0], env.reward_dim)
+    history, losses, step, episode, resumed_from = [], [], 0, 0, None
+    best = {"step": None, "score": -math.inf, "actor": None}
+
+    ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
+    if ckpt_path is not None and ckpt_path.exists():
+        state = load_checkpoint(ckpt_path)
+        if state["config"] != json.dumps(config.to_dict(), sort_keys=True):
+            raise ValueError(f"{ckpt_path} was written by a different configuration; use another run_dir.")
+        agent.load_state_dict(state["agent"])
+        buffer.load_state_dict(state["buffer"])
+        torch.set_rng_state(state["torch_rng"])
+        sampler.set_state(state["sampler_rng"])
+        rng.bit_generator.state = json.loads(state["numpy_rng"])
+        history, losses = json.loads(state["history"]), json.loads(state["losses"])
+        best = {"step": state["best_step"], "score": state["best_score"], "actor": state["best_actor"]}
+        step = resumed_from = int(state["step"])
+        episode = int(state["episode"])
+
+    def checkpoint():
+        if ckpt_path is None:
+            return
+        ckpt_path.parent.mkdir(parents=True, exist_ok=True)
+        save_checkpoint(ckpt_path, {
+            "config": json.dumps(config.to_dict(), sort_keys=True), "step": step, "episode": episode,
+            "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
+            "sampler_rng": sampler.get_state(), "numpy_rng": json.dumps(rng.bit_generator.state),
+            "history": json.dumps(history), "losses": json.dumps(losses),
+            "best_step": best["step"], "best_score": best["score"], "best_actor": best["actor"]})
+
+    bar = tqdm(total=config.steps, initial=step, disable=not progress, desc=config.algo, unit="step")
+    steps_this_call, last_ckpt = 0, step
+    obs, done = None, True
+    while step < config.steps:
+        if stop_after is not None and steps_this_call >= stop_after:
+            break
+        if done:
+            if step - last_ckpt >= config.checkpoint_every:
+                checkpoint()
+                last_ckpt = step
+            pref = episode % n
+            obs, _ = env.reset(seed=int(rng.integers(2**31)),
+                               options={"preference": W[pref], **({"random_start": True} if config.random_start else {})})
+            episode += 1
+        info = {}
+        if config.algo == "bc":
+            info = agent.update(sample_balanced(expert, config.batch_size, n, sampler))
+            done = False
+        else:
+            if step < config.warmup:
+                action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+            else:
+                with torch.no_grad():
+                    action = agent.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None],
+                                                torch.as_tensor(W[pref], dtype=torch.float32)[None])[0][0].numpy()
+            next_obs, _, terminated, truncated, step_info = env.step(action)
+            buffer.add(obs, action, step_info["vector_reward"], next_obs, terminated, pref)
+            obs, done = next_obs, terminated or truncated
+            if step >= config.warmup:
+                policy = buffer.sample(config.batch_size, sampler)
+                if config.algo == "sac":
+                    info = agent.update(policy)
+                else:
+                    info = agent.update(sample_balanced(expert, config.batch_size, n, sampler), policy)
+        step += 1
+        steps_this_call += 1
+        bar.update(1)
+        if info:
+            _check_finite(info, step, config)
+            if step % 1000 == 0:
+                losses.append([step, info])
+        if step % config.eval_every == 0 or step == config.steps:
+            history.append(_eval_row(agent, config, step))
+            if score is not None and score(history[-1]) > best["score"]:
+                best = {"step": step, "score": float(score(history[-1])),
+                        "actor": {k: v.clone() for k, v in agent.actor.state_dict().items()}}
+            bar.set_postfix(ret=", ".join(f"{r:.2f}" for r in history[-1]["scalar_return"]))
+    bar.close()
+    env.close()
+    if step >= config.steps and ckpt_path is not None:
+        checkpoint()
+    return TrainResult(config, agent, history, losses, time.perf_counter() - start_time, resumed_from,
+                       best["step"], best["actor"])

@@ -1,0 +1,183 @@
+"""SAC, IQ-Learn / MOIQ (Eq. 8, 9) and the training loop: known answers, determinism, resume, NaN (Chapter 4)."""
+
+import numpy as np
+import pytest
+import torch
+
+from moirl_lite.agents import MOIQ, Batch, consensus_penalty, inverse_soft_bellman
+from moirl_lite.demos import collect_demonstrations, concatenate
+from moirl_lite.envs.continuous_dst import ENV_ID
+from moirl_lite.train import TrainConfig, TrainingDiverged, train
+
+PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
+
+
+def scripted(obs, pref):  # go right until column 1 + 8ω₁, then straight down
+    return np.array([0.999, 0.0] if obs[0] < 1 + 8 * pref[0] else [0.0, 0.999], np.float32)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return concatenate(*[collect_demonstrations(scripted, ENV_ID, w, episodes=2, seed=i) for i, w in enumerate(PREFS)])
+
+
+def random_batch(B=7, obs_dim=2, act_dim=2, d=2, n=3, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return Batch(torch.rand(B, obs_dim, generator=g) * 11, torch.rand(B, act_dim, generator=g) * 2 - 1,
+                 torch.randn(B, d, generator=g), torch.rand(B, obs_dim, generator=g) * 11,
+                 (torch.rand(B, generator=g) < 0.3).float(), torch.randint(n, (B,), generator=g))
+
+
+def test_inverse_soft_bellman_on_a_batch():
+    q = torch.tensor([[1.0, 2.0], [3.0, -1.0]])
+    v = torch.tensor([[0.5, 1.0], [2.0, 2.0]])
+    done = torch.tensor([0.0, 1.0])
+    r = inverse_soft_bellman(q, v, done, 0.9)
+    np.testing.assert_allclose(r.numpy(), [[1 - 0.45, 2 - 0.9], [3.0, -1.0]])
+
+
+def test_consensus_penalty_known_values():
+    r = torch.tensor([[[0.0, 0.0]], [[3.0, 4.0]], [[0.0, 1.0]]])  # n = 3 preferences, one row
+    own = torch.tensor([0])
+    assert float(consensus_penalty(r, own)) == pytest.approx(0 + 5 + 1, abs=1e-5)
+    assert float(consensus_penalty(r, torch.tensor([1]))) == pytest.approx(5 + 0 + np.sqrt(9 + 9), abs=1e-5)
+    same = torch.ones(3, 4, 2)
+    assert float(consensus_penalty(same, torch.tensor([0, 1, 2, 0]))) == pytest.approx(0.0, abs=1e-5)
+
+
+def make_moiq(prefs, beta, loss="value", seed=0, **kw):
+    torch.manual_seed(seed)
+    return MOIQ(2, 2, prefs, beta=beta, hidden=(16, 16), loss=loss, obs_low=[0, 0], obs_high=[11, 11], **kw)
+
+
+def test_batched_rewards_equal_one_preference_at_a_time():
+    agent = make_moiq(PREFS, beta=5.0)
+    batch = random_batch()
+    n, B = 3, len(batch)
+    torch.manual_seed(1)
+    rewards = agent.all_rewards(batch)
+    torch.manual_seed(1)  # the same actions ã′, drawn as forward() draws them
+    W = agent.preferences
+    a2, logp2 = agent.actor.sample(torch.cat([batch.next_obs.repeat(n, 1), batch.obs]),
+                                   torch.cat([W.repeat_interleave(B, 0), W[batch.pref]]))
+    for j in range(n):  # one preference at a time
+        wj = W[j].expand(B, -1)
+        rows = slice(j * B, (j + 1) * B)
+        v_next = agent.critic_target(batch.next_obs, a2[rows], wj)[0] - agent.alpha * logp2[rows, None]
+        expected = agent.critic(batch.obs, batch.act, wj)[0] - 0.99 * (1 - batch.done)[:, None] * v_next
+        np.testing.assert_allclose(rewards[j].detach().numpy(), expected.detach().numpy(), atol=1e-5)
+
+
+@pytest.mark.parametrize("variant", ["value", "v0"])
+def test_one_preference_is_iq_learn(variant):
+    """With one ω and β = 0 the loss is IQ-Learn's, written out for the scalar critic q = ωᵀQ."""
+    w = torch.tensor([0.3, 0.7])
+    agent = make_moiq([w.tolist()], beta=0.0, loss=variant)
+    expert, policy = random_batch(5, n=1, seed=2), random_batch(6, n=1, seed=3)
+    torch.manual_seed(4)
+    loss, parts = agent.critic_loss(expert, policy)
+    torch.manual_seed(4)
+    obs = torch.cat([expert.obs, policy.obs])
+    act = torch.cat([expert.act, policy.act])
+    nxt = torch.cat([expert.next_obs, policy.next_obs])
+    done = torch.cat([expert.done, policy.done])
+    W = w.expand(len(obs), -1)
+    q = lambda net, s, a: (net(s, a, W)[0] * W).sum(-1)
+    a_all, logp_all = agent.actor.sample(torch.cat([nxt, obs]), torch.cat([W, W]))
+    (a2, a0), (logp2, logp0) = a_all.split(len(obs)), logp_all.split(len(obs))
+    y = 0.99 * (1 - done) * (q(agent.critic_target, nxt, a2) - agent.alpha * logp2)
+    r = q(agent.critic, obs, act) - y
+    v = q(agent.critic, obs, a0) - agent.alpha * logp0
+    second = (v - y).mean() if variant == "value" else (1 - 0.99) * v[:5].mean()
+    expected = -r[:5].mean() + second + 0.5 * (r**2).mean()
+    assert float(loss.detach()) == pytest.approx(float(expected.detach()), rel=1e-5, abs=1e-6)
+    assert parts["consensus"] == 0.0
+
+
+def test_consensus_term_pulls_rewards_together():
+    """Same start, same data: with β = 50 the preferences' rewards stay far closer than with β = 0."""
+    batch = random_batch(64, seed=5)
+    expert = Batch(*[x[:32] for x in vars(batch).values()])
+    policy = Batch(*[x[32:] for x in vars(batch).values()])
+    spread = {}
+    for beta in (0.0, 50.0):
+        agent = make_moiq(PREFS, beta=beta, critic_lr=3e-3)
+        for _ in range(200):
+            agent.update(expert, policy)
+        spread[beta] = float(consensus_penalty(agent.all_rewards(batch), batch.pref).detach())
+    assert spread[50.0] < 0.2 * spread[0.0]
+
+
+def small(algo="moiq", **kw):
+    base = dict(algo=algo, preferences=PREFS, steps=600, warmup=200, hidden=(16, 16), batch_size=32,
+                eval_every=300, eval_episodes=1, checkpoint_every=100, seed=3)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def params(agent):
+    return torch.cat([p.detach().flatten() for p in agent.actor.parameters()])
+
+
+@pytest.mark.parametrize("algo", ["moiq", "sac", "bc"])
+def test_same_seed_same_result(demos, algo):
+    cfg = small(algo, steps=400)
+    a = train(cfg, demos if algo != "sac" else None, progress=False)
+    b = train(cfg, demos if algo != "sac" else None, progress=False)
+    assert torch.equal(params(a.agent), params(b.agent))
+    assert a.history == b.history
+    c = train(small(algo, steps=400, seed=4), demos if algo != "sac" else None, progress=False)
+    assert not torch.equal(params(a.agent), params(c.agent))
+
+
+@pytest.mark.parametrize("algo", ["moiq", "sac"])
+def test_resume_equals_uninterrupted(demos, tmp_path, algo):
+    cfg = small(algo)
+    d = demos if algo != "sac" else None
+    whole = train(cfg, d, progress=False)
+    part = train(cfg, d, run_dir=tmp_path, progress=False, stop_after=370)  # "killed" after 370 steps
+    assert part.history == whole.history[:1]
+    resumed = train(cfg, d, run_dir=tmp_path, progress=False)
+    assert resumed.resumed_from is not None and 0 < resumed.resumed_from <= 370
+    assert torch.equal(params(resumed.agent), params(whole.agent))
+    assert resumed.history == whole.history
+    with pytest.raises(ValueError, match="different configuration"):
+        train(small(algo, beta=1.0), d, run_dir=tmp_path, progress=False)
+
+
+def test_nan_loss_is_reported_with_its_step(demos, monkeypatch, tmp_path):
+    calls = {"n": 0}
+    original = MOIQ.critic_loss
+
+    def poisoned(self, expert, policy):
+        loss, info = original(self, expert, policy)
+        calls["n"] += 1
+        if calls["n"] == 50:
+            info["critic_loss"] = float("nan")
+        return loss, info
+
+    monkeypatch.setattr(MOIQ, "critic_loss", poisoned)
+    with pytest.raises(TrainingDiverged, match="at step 250"):
+        train(small(), demos, run_dir=tmp_path, progress=False)
+    assert (tmp_path / "checkpoint.pt").exists()  # the last good checkpoint is kept
+
+
+def test_wrong_preference_dimension_and_wrong_env_rejected(demos):
+    with pytest.raises(ValueError, match="3 entries but there are 2 objectives"):
+        train(small(preferences=[[0.2, 0.3, 0.5]]), demos, progress=False)
+    with pytest.raises(ValueError, match="sums to"):
+        small(preferences=[[0.2, 0.3]])
+    other = concatenate(*[collect_demonstrations(scripted, ENV_ID, w, 1) for w in PREFS])
+    other.env_id = "mo-hopper-v5"
+    with pytest.raises(ValueError, match="from 'mo-hopper-v5'"):
+        train(small(), other, progress=False)
+    with pytest.raises(ValueError, match="not among the training preferences"):
+        train(small(preferences=[[0.9, 0.1], [0.5, 0.5]]), demos, progress=False)
+
+
+def test_bc_imitates_the_scripted_experts(demos):
+    """Behaviour cloning on two demos per preference reproduces each expert's treasure (seeded)."""
+    res = train(small("bc", steps=1500, hidden=(64, 64), lr=3e-3, eval_every=1500), demos, progress=False)
+    want = demos.vector_returns()[::2, 0]
+    got = [v[0] for v in res.history[-1]["vector_return"]]
+    np.testing.assert_allclose(got, want)
