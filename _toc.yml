@@ -11,3 +11,6 @@ parts:
     chapters:
       - file: book/02_irl_iq_learn
       - file: book/03_reward_consensus
+  - caption: Continuous control
+    chapters:
+      - file: book/04_moiq_continuous_dst

@@ -1,6 +1,6 @@
 """MOIQ's cost, measured in one run: IQ vs SAC updates, MOIQ over 3 preferences vs one IQ update, env steps/s.
 
-    python benchmarks/bench_moiq.py [--hidden 256] [--repeats 200]
+    python benchmarks/bench_moiq.py [--hidden 256] [--repeats 200] [--results results/bench/moiq.json]
 
 All updates see the same batch: 256 policy rows and 256 expert rows of continuous DST-shaped data
 (the rows of all preferences mixed, as in training). SAC is given the 512 rows as its batch.
@@ -53,7 +53,9 @@ def main() -> None:
     ap.add_argument("--hidden", type=int, default=256)
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--steps", type=int, default=2000, help="env steps for the end-to-end rate")
+    ap.add_argument("--results", help="also write the measurements to this JSON file (with provenance)")
     args = ap.parse_args()
+    start = time.perf_counter()
     torch.set_num_threads(1)
     hidden = (args.hidden, args.hidden)
     torch.manual_seed(0)
@@ -78,6 +80,16 @@ def main() -> None:
     rate = {algo: env_steps_per_second(algo, hidden, args.steps, demos) for algo in ("sac", "moiq")}
     print(f"  end to end (one update per env step): SAC {rate['sac']:.0f} env steps/s, "
           f"MOIQ {rate['moiq']:.0f} env steps/s (ratio {rate['moiq'] / rate['sac']:.2f})")
+    if args.results:
+        import sys
+
+        from moirl_lite.provenance import provenance, write_results
+
+        out = {"hidden": list(hidden), "sac_ms": 1e3 * t_sac, "iq_ms": 1e3 * t_iq, "moiq_ms": 1e3 * t_moiq,
+               "iq_over_sac_speed": t_sac / t_iq, "moiq_over_iq_cost": t_moiq / t_iq,
+               "env_steps_per_s": rate}
+        write_results(args.results, out, provenance(vars(args), None, time.perf_counter() - start,
+                                                    ["python", "benchmarks/bench_moiq.py", *sys.argv[1:]]))
 
 
 if __name__ == "__main__":

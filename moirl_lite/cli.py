@@ -33,7 +33,7 @@ from .experiment import (
     sweep_policy,
 )
 from .nets import load_actor, save_actor
-from .provenance import provenance, write_results
+from .provenance import git_commit, provenance, write_results
 from .train import TrainConfig, train
 
 
@@ -122,6 +122,12 @@ def cmd_evaluate(args) -> dict:
             "results": out}
 
 
+def cmd_sweep(args) -> dict:
+    actor, meta = load_actor(args.actor)
+    return {"config": {"actor": args.actor, "episodes": args.episodes, "meta": meta},
+            "results": {"sweep": sweep_policy(actor, meta["env_id"], args.episodes)}}
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m moirl_lite", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -159,6 +165,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-sweep", action="store_true")
     p.set_defaults(func=cmd_evaluate)
 
+    p = sub.add_parser("sweep", help="the transfer sweep of a saved actor only (HV, EUM; Tables 3, 6)")
+    p.add_argument("--actor", required=True)
+    p.add_argument("--episodes", type=int, default=1)
+    p.set_defaults(func=cmd_sweep)
+
     for p in sub.choices.values():
         p.add_argument("--results", help="results file (JSON) to write")
     return ap
@@ -168,13 +179,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser().parse_args(argv)
     torch.set_num_threads(1)  # small networks: one thread is fastest, and runs can go side by side
-    start = time.perf_counter()
+    start, git = time.perf_counter(), git_commit()  # the code as it was when the run started
     out = args.func(args)
     config = out["config"]
     config = config.to_dict() if isinstance(config, TrainConfig) else config
     if args.results:
         block = provenance(config, config.get("seed"), time.perf_counter() - start,
-                           ["python", "-m", "moirl_lite", *argv])
+                           ["python", "-m", "moirl_lite", *argv], git=git)
         write_results(args.results, out["results"], block)
         print(f"wrote {args.results}")
     return 0

@@ -49,9 +49,11 @@ def versions() -> dict:
     return out
 
 
-def provenance(config: dict, seed: int | None, wall_time_s: float, command: list[str] | None = None) -> dict:
+def provenance(config: dict, seed: int | None, wall_time_s: float, command: list[str] | None = None,
+               git: dict | None = None) -> dict:
+    """The provenance block of a results file; pass ``git`` taken when the run started."""
     return {"command": command if command is not None else sys.argv, "config": config, "seed": seed,
-            "git": git_commit(), "wall_time_s": round(float(wall_time_s), 2), "machine": machine(),
+            "git": git if git is not None else git_commit(), "wall_time_s": round(float(wall_time_s), 2), "machine": machine(),
             "versions": versions(), "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
 
 

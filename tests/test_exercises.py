@@ -114,3 +114,23 @@ def test_treasure_check_rejects_the_undiscounted_answer():
 
     with pytest.raises(AssertionError):
         exercises.check_reached_treasure(ignores_discount, n_trials=60)
+
+
+def test_batch_bellman_check_rejects_bootstrapping_from_terminal_states():
+    with pytest.raises(AssertionError, match="Terminal rows"):
+        exercises.check_batch_inverse_bellman(lambda q, v, done, gamma: q - gamma * v)
+    exercises.check_batch_inverse_bellman(lambda q, v, done, gamma: q - gamma * (1 - done)[None, :, None] * v)
+
+
+def test_consensus_check_rejects_a_squared_norm_and_a_sum_over_rows():
+    def squared(rewards, own):
+        r_own = rewards[own, np.arange(rewards.shape[1])]
+        return ((r_own[None] - rewards) ** 2).sum(-1).sum(0).mean()
+
+    def summed(rewards, own):
+        r_own = rewards[own, np.arange(rewards.shape[1])]
+        return np.linalg.norm(r_own[None] - rewards, axis=-1).sum()
+
+    for wrong in (squared, summed):
+        with pytest.raises(AssertionError):
+            exercises.check_consensus_penalty(wrong)
