@@ -56,9 +56,14 @@ def expert_scores(demos: Demonstrations, preferences) -> list[float]:
 
 def collect_from_experts(experts: list, env_id: str, episodes: int = 10, seed: int = 0,
                          deterministic: bool = False) -> Demonstrations:
-    """Demonstrations from ``[(actor, ω), ...]``: ``episodes`` per expert, labelled with its ω."""
+    """Demonstrations from ``[(actor, ω), ...]``: ``episodes`` per expert, labelled with its ω.
+
+    Seeded: the same experts and ``seed`` give the same file (environment resets and the actors'
+    action noise are both drawn from ``seed``).
+    """
     from .demos import concatenate
 
+    torch.manual_seed(seed)
     sets = [collect_demonstrations(actor_policy(actor, deterministic), env_id, w, episodes, seed + 1000 * i)
             for i, (actor, w) in enumerate(experts)]
     return concatenate(*sets)

@@ -52,3 +52,12 @@ def test_bad_demo_file_is_a_clear_error(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip file")
     with pytest.raises(ValueError, match="not a readable demonstration file"):
         main(["train", "--algo", "bc", "--demos", str(tmp_path / "junk.npz"), *TINY])
+
+
+def test_collect_is_seeded(tmp_path):
+    e = tmp_path / "e.pt"
+    main(["train-expert", "--preference", "0.5,0.5", *TINY, "--out", str(e)])
+    for k in (1, 2):
+        main(["collect", "--experts", str(e), "--episodes", "3", "--seed", "7", "--out", str(tmp_path / f"d{k}.npz")])
+    a, b = (Demonstrations.load(tmp_path / f"d{k}.npz") for k in (1, 2))
+    np.testing.assert_array_equal(a.act, b.act)

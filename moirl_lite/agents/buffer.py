@@ -1,4 +1,4 @@
-"""Transitions with vector rewards and preference labels, stored as preallocated tensors."""
+"""Transitions with vector rewards and preference labels, stored as preallocated tensors (Chapter 4)."""
 
 from __future__ import annotations
 
