@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .agents import BC, MOIQ, SAC, Batch, ReplayBuffer
 from .demos import Demonstrations
