@@ -163,9 +163,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     sampler = torch.Generator().manual_seed(config.seed)
     W = np.asarray(config.preferences)
     n = len(W)
-    env = PreferenceEnv(make_env(config.env_id), W[0])
-    if env.reward_dim != W.shape[1] and config.algo == "sac":
-        raise ValueError(f"{config.env_id} has {env.reward_dim} objectives but preferences have {W.shape[1]}.")
+    env = PreferenceEnv(make_env(config.env_id), W[0])  # checks ω against the env's number of objectives
     agent = build_agent(config, env.observation_space, env.action_space)
     expert = None
     if config.algo != "sac":
