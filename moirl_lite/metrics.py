@@ -153,3 +153,47 @@ def optimality_interval(points, i: int, tol: float = 1e-12) -> tuple[float, floa
         else:
             hi = min(hi, -offset / slope)
     return (float(lo), float(hi)) if lo <= hi + tol else None
+
+
+def confusion_matrix(true, predicted, n_classes: int | None = None) -> np.ndarray:
+    """Counts C[i, j] of items with true class i predicted as j (both integer labels from 0)."""
+    true, predicted = np.asarray(true, dtype=int), np.asarray(predicted, dtype=int)
+    if true.shape != predicted.shape:
+        raise ValueError(f"true {true.shape} and predicted {predicted.shape} labels differ in shape.")
+    k = n_classes if n_classes is not None else int(max(true.max(), predicted.max())) + 1
+    C = np.zeros((k, k), dtype=int)
+    np.add.at(C, (true, predicted), 1)
+    return C
+
+
+def nmi(true, predicted) -> float:
+    """Normalized mutual information between true preferences and predicted classes (paper Table 1).
+
+    scikit-learn's ``normalized_mutual_info_score`` (arithmetic normalization): 1 when the
+    classifier separates the preferences perfectly (up to relabelling), 0 when it ignores them.
+    Taught in Chapter 5.
+    """
+    from sklearn.metrics import normalized_mutual_info_score
+
+    return float(normalized_mutual_info_score(np.asarray(true), np.asarray(predicted)))
+
+
+def _row_entropy(counts: np.ndarray) -> np.ndarray:
+    p = counts / np.maximum(counts.sum(axis=1, keepdims=True), 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return -np.sum(np.where(p > 0, p * np.log(p), 0.0), axis=1)
+
+
+def average_entropy(true, predicted, n_classes: int | None = None) -> float:
+    """ENT (paper Table 1): the mean of two average conditional entropies, in nats.
+
+    "Classification consistency under fixed preferences": the entropy of the predicted class among
+    trajectories of one preference, averaged over preferences; and "latent preference consistency
+    under fixed classifications": the entropy of the true preference among trajectories given one
+    class, averaged over the classes that occur. 0 for a perfect classifier; ln n for one that
+    assigns classes at random. Taught in Chapter 5.
+    """
+    C = confusion_matrix(true, predicted, n_classes)
+    given_pref = _row_entropy(C[C.sum(1) > 0])
+    given_class = _row_entropy(C.T[C.sum(0) > 0])
+    return float((given_pref.mean() + given_class.mean()) / 2)

@@ -1,0 +1,99 @@
+"""The posterior network P̂(ω | τ) of MOIQ-PA (paper Eq. 7 and 10), and trajectory windows. Chapter 5.
+
+P̂ reads a window of a trajectory's (s, a) pairs — 10 steps, or the whole trajectory — and
+returns a categorical distribution over the n training preferences. Each pair is embedded by
+an MLP and the embeddings are averaged over the window's real steps (a masked mean), so a
+padded and an unpadded copy of the same window get the same prediction and windows of any
+length share one network. A trajectory's prediction sums its windows' log-probabilities.
+
+Eq. 10 maximizes E[log P̂(ω|τ)] over labelled expert trajectories and the agent's own
+trajectories (whose ω is known); Eq. 7's extra term 2H(ω) is the entropy of the prior p(ω)
+over training preferences, a constant for P̂, so it changes the objective's value, not its
+gradient (:func:`posterior_objective` reports it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..nets import ObsScaler, mlp
+
+
+def trajectory_windows(lengths, window: int | None) -> np.ndarray:
+    """Non-overlapping windows covering every trajectory exactly once, as rows (episode, start, stop).
+
+    ``window=None`` gives one window per trajectory; otherwise windows of ``window`` steps from the
+    start, the last one shorter if the length is not a multiple. Starts are relative to the
+    trajectory. Taught in Chapter 5 (exercise).
+    """
+    rows = []
+    for ep, n in enumerate(np.asarray(lengths, dtype=int)):
+        if n <= 0:
+            raise ValueError(f"Trajectory {ep} has length {n}.")
+        step = n if window is None else int(window)
+        if step <= 0:
+            raise ValueError(f"window must be positive, got {window}.")
+        rows += [(ep, s, min(s + step, n)) for s in range(0, n, step)]
+    return np.array(rows, dtype=np.int64).reshape(-1, 3)
+
+
+def pack_windows(obs: np.ndarray, act: np.ndarray, starts: np.ndarray, windows: np.ndarray):
+    """Stack windows into padded tensors: obs (W, L, o), act (W, L, a) and a bool mask (W, L).
+
+    ``obs``/``act`` hold all trajectories' steps concatenated, ``starts`` each trajectory's first
+    row; ``windows`` come from :func:`trajectory_windows`. L is the longest window.
+    """
+    L = int((windows[:, 2] - windows[:, 1]).max())
+    W = len(windows)
+    o = np.zeros((W, L, obs.shape[1]), dtype=np.float32)
+    a = np.zeros((W, L, act.shape[1]), dtype=np.float32)
+    mask = np.zeros((W, L), dtype=bool)
+    for k, (ep, s, e) in enumerate(windows):
+        rows = slice(starts[ep] + s, starts[ep] + e)
+        o[k, : e - s], a[k, : e - s], mask[k, : e - s] = obs[rows], act[rows], True
+    return torch.as_tensor(o), torch.as_tensor(a), torch.as_tensor(mask)
+
+
+class PosteriorNet(nn.Module):
+    """P̂(ω | window of (s, a)) as logits over the n training preferences."""
+
+    def __init__(self, obs_dim: int, act_dim: int, n_prefs: int, hidden=(128, 128), obs_low=None, obs_high=None):
+        super().__init__()
+        self.scale = ObsScaler(obs_low, obs_high, obs_dim)
+        self.embed = mlp(obs_dim + act_dim, hidden[-1], tuple(hidden[:-1]))
+        self.head = nn.Linear(hidden[-1], n_prefs)
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        h = torch.relu(self.embed(torch.cat([self.scale(obs), act], -1)))  # (W, L, H)
+        m = mask.unsqueeze(-1).to(h.dtype)
+        pooled = (h * m).sum(1) / m.sum(1).clamp(min=1.0)
+        return self.head(pooled)
+
+
+def posterior_objective(logits: torch.Tensor, labels: torch.Tensor, prior_entropy: bool = True) -> torch.Tensor:
+    """Eq. 10 on a batch: mean log P̂(ω|τ) of the true labels, plus Eq. 7's 2H(ω) for a uniform prior.
+
+    Maximize it (minimize its negative). The constant 2H(ω) = 2 ln n is included when
+    ``prior_entropy`` so the value is Eq. 7's; its gradient is Eq. 10's.
+    """
+    value = -nn.functional.cross_entropy(logits, labels)
+    if prior_entropy:
+        value = value + 2 * math.log(logits.shape[-1])
+    return value
+
+
+def predict_trajectories(net: PosteriorNet, obs, act, lengths, window: int | None) -> np.ndarray:
+    """Log-posterior of each trajectory, (N, n): the sum of its windows' log-probabilities."""
+    lengths = np.asarray(lengths, dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    windows = trajectory_windows(lengths, window)
+    o, a, m = pack_windows(np.asarray(obs), np.asarray(act), starts, windows)
+    with torch.no_grad():
+        logp = torch.log_softmax(net(o, a, m), -1).numpy()
+    out = np.zeros((len(lengths), logp.shape[1]))
+    np.add.at(out, windows[:, 0], logp)
+    return out

@@ -1,0 +1,96 @@
+"""Annotation regimes: which demonstrations carry a preference label, and is it right (paper §5, A.4, Table 4).
+
+Each regime is a transform of a :class:`~moirl_lite.demos.Demonstrations` set that keeps or drops
+whole trajectories and sets ``label`` / ``annotated``; the ground truth stays in ``preference``.
+Nothing is lost or duplicated (the tests count). Taught in Chapter 5.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .demos import Demonstrations
+from .preferences import validate_preference
+
+#: Table 4's misspecified labels for the 2-objective environments, by true preference.
+TABLE4_NOISY_2D = {(0.9, 0.1): (0.8, 0.2), (0.5, 0.5): (0.4, 0.6), (0.1, 0.9): (0.2, 0.8)}
+
+
+def _groups(demos: Demonstrations) -> dict[tuple, np.ndarray]:
+    """Trajectory indices by true preference, in file order."""
+    keys = [tuple(np.round(w, 12)) for w in demos.preference]
+    out: dict[tuple, list] = {}
+    for i, k in enumerate(keys):
+        out.setdefault(k, []).append(i)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def full(demos: Demonstrations) -> Demonstrations:
+    """Every trajectory annotated with its true preference (Table 5's "full annotation")."""
+    out = demos.select(np.arange(demos.n_episodes))
+    out.label = out.preference.copy()
+    out.annotated[:] = True
+    return out
+
+
+def subsample(demos: Demonstrations, per_preference: int, labeled: int = 1, seed: int = 0) -> Demonstrations:
+    """``per_preference`` trajectories of each preference, of which ``labeled`` keep their true label.
+
+    ``subsample(d, 10, 1)`` is the paper's low-annotation regime and ``subsample(d, 100, 1)`` its 1 %
+    regime. Unlabelled trajectories keep ``label`` = their true preference for bookkeeping, with
+    ``annotated`` False: a learner must not read it.
+    """
+    rng = np.random.default_rng(seed)
+    keep, annotated = [], []
+    for w, idx in _groups(demos).items():
+        if len(idx) < per_preference:
+            raise ValueError(f"Preference {list(w)} has {len(idx)} trajectories; {per_preference} were asked for.")
+        if not 0 <= labeled <= per_preference:
+            raise ValueError(f"labeled must be between 0 and {per_preference}, got {labeled}.")
+        chosen = idx[:per_preference]
+        flags = np.zeros(per_preference, dtype=bool)
+        flags[rng.choice(per_preference, size=labeled, replace=False)] = True
+        keep.append(chosen)
+        annotated.append(flags)
+    out = demos.select(np.concatenate(keep))
+    out.label = out.preference.copy()
+    out.annotated = np.concatenate(annotated)
+    return out
+
+
+def noisy(demos: Demonstrations, mapping: dict | None = None) -> Demonstrations:
+    """Replace every *annotated* trajectory's label by a misspecified preference (paper Table 4).
+
+    ``mapping`` maps a true preference (tuple) to the wrong label; the default is Table 4's for
+    two objectives: [0.9, 0.1] → [0.8, 0.2], [0.5, 0.5] → [0.4, 0.6], [0.1, 0.9] → [0.2, 0.8].
+    """
+    mapping = TABLE4_NOISY_2D if mapping is None else mapping
+    table = {tuple(np.round(k, 12)): validate_preference(v) for k, v in mapping.items()}
+    out = demos.select(np.arange(demos.n_episodes))
+    for i in np.flatnonzero(out.annotated):
+        key = tuple(np.round(out.preference[i], 12))
+        if key not in table:
+            raise ValueError(f"No misspecified label given for preference {list(key)}.")
+        out.label[i] = table[key]
+    return out
+
+
+def imbalanced(demos: Demonstrations, counts, labeled: int = 1, seed: int = 0) -> Demonstrations:
+    """Keep ``counts[j]`` trajectories of the j-th preference (in order of first appearance), ``labeled`` each
+    annotated (Figure 9's (x, y, z) data sets)."""
+    groups = list(_groups(demos).items())
+    if len(counts) != len(groups):
+        raise ValueError(f"{len(counts)} counts for {len(groups)} preferences.")
+    rng = np.random.default_rng(seed)
+    keep, annotated = [], []
+    for (w, idx), k in zip(groups, counts):
+        if not labeled <= k <= len(idx):
+            raise ValueError(f"Preference {list(w)}: asked for {k} trajectories ({labeled} labelled) of {len(idx)}.")
+        flags = np.zeros(k, dtype=bool)
+        flags[rng.choice(k, size=labeled, replace=False)] = True
+        keep.append(idx[:k])
+        annotated.append(flags)
+    out = demos.select(np.concatenate(keep))
+    out.label = out.preference.copy()
+    out.annotated = np.concatenate(annotated)
+    return out

@@ -1,0 +1,126 @@
+"""Annotation regimes, the posterior network and the disentanglement metrics (groundwork for Chapter 5)."""
+
+import numpy as np
+import pytest
+import torch
+
+from moirl_lite import annotation
+from moirl_lite.agents.posterior import (
+    PosteriorNet,
+    pack_windows,
+    posterior_objective,
+    predict_trajectories,
+    trajectory_windows,
+)
+from moirl_lite.config import project_root
+from moirl_lite.demos import Demonstrations
+from moirl_lite.metrics import average_entropy, confusion_matrix, nmi
+
+PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return Demonstrations.load(project_root() / "data/dst/demos.npz")
+
+
+def test_nmi_and_ent_hand_computed():
+    true = [0, 0, 1, 1]
+    assert nmi(true, [1, 1, 0, 0]) == pytest.approx(1.0)  # perfect up to relabelling
+    assert average_entropy(true, [1, 1, 0, 0]) == pytest.approx(0.0)
+    assert nmi(true, [0, 1, 0, 1]) == pytest.approx(0.0, abs=1e-12)  # independent
+    assert average_entropy(true, [0, 1, 0, 1]) == pytest.approx(np.log(2))
+    # one mistake in six: C = [[2, 1], [0, 3]] (rows: true, columns: predicted)
+    true, pred = [0, 0, 0, 1, 1, 1], [0, 0, 1, 1, 1, 1]
+    np.testing.assert_array_equal(confusion_matrix(true, pred), [[2, 1], [0, 3]])
+    h = lambda *p: -sum(x * np.log(x) for x in p if x > 0)
+    given_pref = (h(2 / 3, 1 / 3) + h(1.0)) / 2
+    given_class = (h(1.0) + h(1 / 4, 3 / 4)) / 2
+    assert average_entropy(true, pred) == pytest.approx((given_pref + given_class) / 2)
+    # NMI = I / mean(H(true), H(pred)) with natural logs
+    p_joint = np.array([[2, 1], [0, 3]]) / 6
+    pt, pp = p_joint.sum(1), p_joint.sum(0)
+    mi = sum(p_joint[i, j] * np.log(p_joint[i, j] / (pt[i] * pp[j])) for i in range(2) for j in range(2) if p_joint[i, j])
+    assert nmi(true, pred) == pytest.approx(mi / ((h(*pt) + h(*pp)) / 2))
+
+
+def test_regimes_keep_whole_trajectories_and_count_labels(demos):
+    low = annotation.subsample(demos, per_preference=10, labeled=1, seed=3)
+    assert low.n_episodes == 30 and low.annotated.sum() == 3
+    for w in PREFS:
+        mine = np.all(np.isclose(low.preference, w), axis=1)
+        assert mine.sum() == 10 and low.annotated[mine].sum() == 1
+    # no trajectory lost or duplicated: the multiset of (preference, return, length) is unchanged
+    key = lambda d: sorted(zip(map(tuple, d.preference), map(tuple, d.vector_returns().round(4)), d.lengths))
+    assert key(low) == key(demos)
+    few = annotation.subsample(demos, per_preference=4, labeled=2)
+    assert few.n_episodes == 12 and few.annotated.sum() == 6
+    with pytest.raises(ValueError, match="has 10 trajectories; 100 were asked"):
+        annotation.subsample(demos, per_preference=100)
+    full = annotation.full(few)
+    assert full.annotated.all() and np.array_equal(full.label, full.preference)
+
+
+def test_noisy_labels_only_change_annotated_trajectories(demos):
+    low = annotation.subsample(demos, 10, 1)
+    bad = annotation.noisy(low)
+    changed = ~np.all(np.isclose(bad.label, bad.preference), axis=1)
+    np.testing.assert_array_equal(changed, low.annotated)
+    wrong = {tuple(p): tuple(l) for p, l in zip(bad.preference[changed].round(3), bad.label[changed].round(3))}
+    assert wrong == {(0.9, 0.1): (0.8, 0.2), (0.5, 0.5): (0.4, 0.6), (0.1, 0.9): (0.2, 0.8)}
+    np.testing.assert_array_equal(bad.obs, low.obs)
+
+
+def test_imbalanced_counts(demos):
+    d = annotation.imbalanced(demos, (2, 5, 10))
+    counts = [int(np.all(np.isclose(d.preference, w), axis=1).sum()) for w in PREFS]
+    assert counts == [2, 5, 10] and d.annotated.sum() == 3
+    with pytest.raises(ValueError, match="4 counts for 3 preferences"):
+        annotation.imbalanced(demos, (2, 5, 10, 1))
+
+
+def test_windows_cover_each_step_once():
+    lengths = [1, 10, 23]
+    for window in (None, 10, 4):
+        w = trajectory_windows(lengths, window)
+        for ep, n in enumerate(lengths):
+            mine = w[w[:, 0] == ep]
+            covered = np.concatenate([np.arange(s, e) for _, s, e in mine])
+            np.testing.assert_array_equal(np.sort(covered), np.arange(n))
+            assert (mine[:, 2] - mine[:, 1]).max() <= (n if window is None else window)
+    assert len(trajectory_windows([23], 10)) == 3
+
+
+def test_padding_does_not_change_the_prediction(demos):
+    torch.manual_seed(0)
+    net = PosteriorNet(2, 2, 3, hidden=(16, 16), obs_low=[0, 0], obs_high=[11, 11])
+    windows = trajectory_windows(demos.lengths, None)
+    o, a, m = pack_windows(demos.obs, demos.act, demos.starts, windows)
+    padded = net(o, a, m)
+    for k in (0, 12, 25):  # each window alone, without padding
+        n = int(m[k].sum())
+        alone = net(o[k : k + 1, :n], a[k : k + 1, :n], m[k : k + 1, :n])
+        torch.testing.assert_close(padded[k : k + 1], alone, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("window", [None, 10])
+def test_posterior_learns_the_three_experts(demos, window):
+    torch.manual_seed(0)
+    labels_ep = demos.preference_index(PREFS, "preference")
+    windows = trajectory_windows(demos.lengths, window)
+    o, a, m = pack_windows(demos.obs, demos.act, demos.starts, windows)
+    y = torch.as_tensor(labels_ep[windows[:, 0]])
+    net = PosteriorNet(2, 2, 3, hidden=(64, 64), obs_low=[0, 0], obs_high=[11, 11])
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    start = float(posterior_objective(net(o, a, m), y).detach())
+    for _ in range(300):
+        loss = -posterior_objective(net(o, a, m), y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert float(posterior_objective(net(o, a, m), y).detach()) > start
+    pred = predict_trajectories(net, demos.obs, demos.act, demos.lengths, window).argmax(1)
+    assert nmi(labels_ep, pred) == pytest.approx(1.0) and average_entropy(labels_ep, pred) == pytest.approx(0.0)
+    # the value is Eq. 7's: log-likelihood plus 2 ln 3; a uniform guess scores exactly 2 ln 3 − ln 3
+    uniform = torch.zeros(5, 3)
+    assert float(posterior_objective(uniform, torch.zeros(5, dtype=torch.long))) == pytest.approx(np.log(3))
