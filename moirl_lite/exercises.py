@@ -168,3 +168,44 @@ def check_consensus_penalty(fn: Callable, n_trials: int = 100, seed: int = 0) ->
             f"Trial {trial}: n={n}, B={B}, d={d}: expected {expected:.6f}, got {got:.6f}. "
             f"The norm is Euclidean and not squared; average over rows, sum over preferences j.")
     return _report("consensus penalty", n_trials)
+
+
+def check_nmi_from_confusion(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
+    """Exercise 5.1: ``fn(C)`` returns the NMI (arithmetic normalization, natural logs) of a confusion matrix.
+
+    ``C[i, j]`` counts trajectories of preference i classified as j. Compared with
+    :func:`moirl_lite.metrics.nmi` on the labels the matrix stands for.
+    """
+    from .metrics import nmi
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        k = int(rng.integers(2, 5))
+        C = rng.integers(0, 6, size=(k, k)) * (rng.random((k, k)) < 0.7)
+        C[np.arange(k), rng.permutation(k)] += rng.integers(1, 8, size=k)  # every class occurs
+        true = np.repeat(np.arange(k), C.sum(1))
+        pred = np.concatenate([np.repeat(np.arange(k), C[i]) for i in range(k)])
+        expected = nmi(true, pred)
+        got = float(fn(C.copy()))
+        assert np.isclose(got, expected, atol=1e-9), (
+            f"Trial {trial}: for C =\n{C}\nthe NMI is {expected:.6f}; you returned {got:.6f}.")
+    return _report("NMI from a confusion matrix", n_trials)
+
+
+def check_trajectory_windows(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
+    """Exercise 5.2: ``fn(lengths, window)`` returns (episode, start, stop) rows covering each trajectory once.
+
+    Compared with :func:`moirl_lite.agents.posterior.trajectory_windows` (``window=None``: one
+    window per trajectory; otherwise consecutive windows from the start, the last one shorter).
+    """
+    from .agents.posterior import trajectory_windows
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        lengths = rng.integers(1, 40, size=int(rng.integers(1, 6)))
+        window = None if trial % 5 == 0 else int(rng.integers(1, 15))
+        expected = trajectory_windows(lengths, window)
+        got = np.asarray(fn(lengths.copy(), window), dtype=np.int64).reshape(-1, 3)
+        assert got.shape == expected.shape and np.array_equal(got, expected), (
+            f"Trial {trial}: lengths {lengths.tolist()}, window {window}: expected\n{expected}\ngot\n{got}")
+    return _report("trajectory windows", n_trials)

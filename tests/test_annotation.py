@@ -124,3 +124,34 @@ def test_posterior_learns_the_three_experts(demos, window):
     # the value is Eq. 7's: log-likelihood plus 2 ln 3; a uniform guess scores exactly 2 ln 3 − ln 3
     uniform = torch.zeros(5, 3)
     assert float(posterior_objective(uniform, torch.zeros(5, dtype=torch.long))) == pytest.approx(np.log(3))
+
+
+def test_exercise_checks_for_chapter_5():
+    from moirl_lite import exercises
+
+    def nmi_by_hand(C):
+        P = C / C.sum()
+        pt, pp = P.sum(1), P.sum(0)
+        nz = P > 0
+        mi = np.sum(P[nz] * np.log(P[nz] / np.outer(pt, pp)[nz]))
+        h = lambda p: -np.sum(p[p > 0] * np.log(p[p > 0]))
+        return mi / ((h(pt) + h(pp)) / 2)
+
+    exercises.check_nmi_from_confusion(nmi_by_hand)
+    def max_normalized(C):  # normalizing by the larger entropy is another NMI, not the default one
+        P = C / C.sum()
+        pt, pp = P.sum(1), P.sum(0)
+        h = lambda p: -np.sum(p[p > 0] * np.log(p[p > 0]))
+        return nmi_by_hand(C) * ((h(pt) + h(pp)) / 2) / max(h(pt), h(pp))
+
+    with pytest.raises(AssertionError):
+        exercises.check_nmi_from_confusion(max_normalized)
+
+    def windows(lengths, window):
+        return [(ep, s, min(s + (window or n), n)) for ep, n in enumerate(lengths) for s in range(0, n, window or n)]
+
+    exercises.check_trajectory_windows(windows)
+    with pytest.raises(AssertionError):  # dropping the short last window loses steps
+        exercises.check_trajectory_windows(
+            lambda lengths, w: [(ep, s, s + (w or n)) for ep, n in enumerate(lengths)
+                                for s in range(0, n - (w or n) + 1, w or n)])
