@@ -149,7 +149,9 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="MOIQ, IQ or BC from demonstrations")
     _add_train_flags(p)
-    p.add_argument("--algo", choices=["moiq", "iq", "bc"], required=True)
+    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc"], required=True)
+    p.add_argument("--window", type=lambda v: None if v == "full" else int(v),
+                   help="MOIQ-PA posterior window in steps, or 'full' (default: full)")
     p.add_argument("--demos", required=True)
     p.add_argument("--preferences", help="training preferences, e.g. '0.9,0.1;0.5,0.5;0.1,0.9' (IQ: one)")
     p.add_argument("--no-sweep", action="store_true")

@@ -149,3 +149,42 @@ def mean_std(values) -> tuple[np.ndarray, np.ndarray]:
     """Mean and (population) standard deviation over the first axis, as the paper's tables report."""
     v = np.asarray(values, dtype=float)
     return v.mean(0), v.std(0)
+
+
+def train_classifier(demos: Demonstrations, preferences, window: int | None = None, steps: int = 500,
+                     seed: int = 0, hidden=(128, 128)):
+    """The evaluation classifier of Table 1: a :class:`PosteriorNet` fitted to *all* demonstrations with
+    their true preferences (it never sees the learner). Returns the network."""
+    from .agents.posterior import PosteriorNet, pack_windows, posterior_objective, trajectory_windows
+
+    torch.manual_seed(seed)
+    env = make_env(demos.env_id)
+    net = PosteriorNet(demos.obs.shape[1], demos.act.shape[1], len(preferences), hidden,
+                       env.observation_space.low, env.observation_space.high)
+    env.close()
+    windows = trajectory_windows(demos.lengths, window)
+    o, a, m = pack_windows(demos.obs, demos.act, demos.starts, windows)
+    y = torch.as_tensor(demos.preference_index(preferences, "preference")[windows[:, 0]])
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    for _ in range(steps):
+        loss = -posterior_objective(net(o, a, m), y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return net.eval()
+
+
+def disentanglement(policy, classifier, env_id: str, preferences, episodes: int = 100, window: int | None = None,
+                    seed: int = 30_000) -> dict:
+    """NMI and ENT (paper Table 1) of ``policy(obs, ω)``: roll out ``episodes`` per preference, classify
+    each trajectory with ``classifier`` and compare the classes with the preferences that made them."""
+    from .agents.posterior import predict_trajectories
+    from .demos import collect_demonstrations, concatenate
+    from .metrics import average_entropy, confusion_matrix, nmi
+
+    rolls = concatenate(*[collect_demonstrations(policy, env_id, w, episodes, seed + 1000 * j)
+                          for j, w in enumerate(preferences)])
+    truth = rolls.preference_index(preferences, "preference")
+    pred = predict_trajectories(classifier, rolls.obs, rolls.act, rolls.lengths, window).argmax(1)
+    return {"nmi": nmi(truth, pred), "ent": average_entropy(truth, pred, len(preferences)),
+            "confusion": confusion_matrix(truth, pred, len(preferences)).tolist()}

@@ -23,12 +23,13 @@ import torch
 from tqdm import tqdm
 
 from .agents import BC, MOIQ, SAC, Batch, ReplayBuffer
+from .agents.posterior import PreferenceAnnotator
 from .demos import Demonstrations
 from .envs.preference import PreferenceEnv, make_env
 from .evaluate import actor_policy, evaluate
 from .preferences import validate_preferences
 
-ALGOS = ("sac", "moiq", "iq", "bc")
+ALGOS = ("sac", "moiq", "moiq_pa", "iq", "bc")
 
 
 class TrainingDiverged(RuntimeError):
@@ -61,6 +62,14 @@ class TrainConfig:
     actor_lr: float = 3e-5
     reg_alpha: float = 0.5
     iq_loss: str = "value"
+    # MOIQ-PA (Algorithm 2): the posterior network P̂(ω|τ)
+    window: int | None = None  # steps per posterior window; None = the whole trajectory
+    posterior_lr: float = 1e-3
+    posterior_every: int = 1  # episodes between posterior updates (Algorithm 2: every episode)
+    posterior_steps: int = 1  # gradient steps per update
+    posterior_batch: int = 64  # windows per step, half expert and half agent
+    posterior_keep: int = 20  # the agent's most recent episodes kept per preference
+    posterior_pretrain: int = 200  # steps on the annotated demonstrations before training starts
     # bookkeeping
     eval_every: int = 5_000
     eval_episodes: int = 5
@@ -95,16 +104,22 @@ def build_agent(config: TrainConfig, obs_space, act_space):
     if config.algo == "sac":
         return SAC(*dims, lr=config.lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
                    learn_alpha=config.learn_alpha, **kw)
-    if config.algo in ("moiq", "iq"):
+    if config.algo in ("moiq", "moiq_pa", "iq"):
         return MOIQ(*dims, beta=config.beta if config.algo == "moiq" else 0.0, critic_lr=config.critic_lr,
                     actor_lr=config.actor_lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
                     reg_alpha=config.reg_alpha, loss=config.iq_loss, **kw)
     return BC(*dims, lr=config.lr, **kw)
 
 
-def expert_batch_source(demos: Demonstrations, preferences) -> Batch:
-    """All demonstration steps as one :class:`Batch`, labelled by their annotated preference."""
-    pref = demos.preference_index(preferences, "label")[demos.episode_index()]
+def expert_batch_source(demos: Demonstrations, preferences, episode_labels=None) -> Batch:
+    """All demonstration steps as one :class:`Batch`, labelled by their annotated preference.
+
+    ``episode_labels`` (one preference index per trajectory) overrides the file's labels: MOIQ-PA
+    passes the posterior's ω̂ for the unannotated trajectories.
+    """
+    if episode_labels is None:
+        episode_labels = demos.preference_index(preferences, "label")
+    pref = np.asarray(episode_labels)[demos.episode_index()]
     t = lambda x: torch.as_tensor(x, dtype=torch.float32)
     return Batch(t(demos.obs), t(demos.act), t(demos.reward), t(demos.next_obs),
                  t(demos.terminated), torch.as_tensor(pref, dtype=torch.long))
@@ -165,7 +180,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     n = len(W)
     env = PreferenceEnv(make_env(config.env_id), W[0])  # checks ω against the env's number of objectives
     agent = build_agent(config, env.observation_space, env.action_space)
-    expert = None
+    expert, annotator, unlabelled = None, None, None
     if config.algo != "sac":
         if demos is None:
             raise ValueError(f"{config.algo} learns from demonstrations; pass demos=.")
@@ -175,7 +190,24 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             if n != 1:
                 raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
             demos = demos.select(np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1)))
-        expert = expert_batch_source(demos, W)
+        if config.algo == "moiq_pa":
+            annotator = PreferenceAnnotator(demos, W, config.window, config.hidden, config.posterior_lr,
+                                            config.posterior_batch, config.posterior_steps, config.posterior_keep,
+                                            env.observation_space.low, env.observation_space.high)
+            expert = expert_batch_source(annotator.labelled, W)
+        else:
+            expert = expert_batch_source(demos, W)
+
+    def relabel():  # the unannotated demonstrations' rows, labelled with the posterior's ω̂
+        return expert_batch_source(annotator.unlabelled, W, annotator.predicted) \
+            if annotator is not None and annotator.unlabelled is not None else None
+
+    def expert_rows():  # Eq. 8's two halves: annotated (ρ_LE) and posterior-labelled (ρ_e) rows
+        if unlabelled is None:
+            return sample_balanced(expert, config.batch_size, n, sampler)
+        half = config.batch_size // 2
+        return Batch.cat(sample_balanced(expert, half, n, sampler),
+                         sample_balanced(unlabelled, config.batch_size - half, n, sampler))
     buffer = ReplayBuffer(min(config.buffer_size, config.steps), env.observation_space.shape[0],
                           env.action_space.shape[0], env.reward_dim)
     history, losses, step, episode, resumed_from = [], [], 0, 0, None
@@ -193,6 +225,8 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
         rng.bit_generator.state = json.loads(state["numpy_rng"])
         history, losses = json.loads(state["history"]), json.loads(state["losses"])
         best = {"step": state["best_step"], "score": state["best_score"], "actor": state["best_actor"]}
+        if annotator is not None:
+            annotator.load_state_dict(state["annotator"])
         step = resumed_from = int(state["step"])
         episode = int(state["episode"])
 
@@ -205,10 +239,18 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
             "sampler_rng": sampler.get_state(), "numpy_rng": json.dumps(rng.bit_generator.state),
             "history": json.dumps(history), "losses": json.dumps(losses),
-            "best_step": best["step"], "best_score": best["score"], "best_actor": best["actor"]})
+            "best_step": best["step"], "best_score": best["score"], "best_actor": best["actor"],
+            "annotator": annotator.state_dict() if annotator is not None else None})
+
+    if annotator is not None:
+        if resumed_from is None:
+            for _ in range(config.posterior_pretrain):  # P̂ starts from the annotated demonstrations alone
+                annotator.update(sampler)
+        unlabelled = relabel()
 
     bar = tqdm(total=config.steps, initial=step, disable=not progress, desc=config.algo, unit="step")
     steps_this_call, last_ckpt = 0, step
+    episode_obs, episode_act = [], []
     obs, done = None, True
     while step < config.steps:
         if stop_after is not None and steps_this_call >= stop_after:
@@ -234,13 +276,23 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
                                                 torch.as_tensor(W[pref], dtype=torch.float32)[None])[0][0].numpy()
             next_obs, _, terminated, truncated, step_info = env.step(action)
             buffer.add(obs, action, step_info["vector_reward"], next_obs, terminated, pref)
+            episode_obs.append(obs)
+            episode_act.append(action)
             obs, done = next_obs, terminated or truncated
+            if done and annotator is not None:  # Algorithm 2: P̂ learns from the agent's own episodes too
+                if step >= config.warmup:
+                    annotator.add_agent_episode(episode_obs, episode_act, pref)
+                if episode % config.posterior_every == 0:
+                    annotator.update(sampler)
+                    unlabelled = relabel()
+            if done:
+                episode_obs, episode_act = [], []
             if step >= config.warmup:
                 policy = buffer.sample(config.batch_size, sampler)
                 if config.algo == "sac":
                     info = agent.update(policy)
                 else:
-                    info = agent.update(sample_balanced(expert, config.batch_size, n, sampler), policy)
+                    info = agent.update(expert_rows(), policy)
         step += 1
         steps_this_call += 1
         bar.update(1)
@@ -250,6 +302,8 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
                 losses.append([step, info])
         if step % config.eval_every == 0 or step == config.steps:
             history.append(_eval_row(agent, config, step))
+            if annotator is not None:
+                history[-1]["posterior_accuracy"] = annotator.accuracy()
             if score is not None and score(history[-1]) > best["score"]:
                 best = {"step": step, "score": float(score(history[-1])),
                         "actor": {k: v.clone() for k, v in agent.actor.state_dict().items()}}

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from moirl_lite import annotation
 from moirl_lite.agents import MOIQ, Batch, consensus_penalty, inverse_soft_bellman
 from moirl_lite.demos import collect_demonstrations, concatenate
 from moirl_lite.envs.continuous_dst import ENV_ID
@@ -130,10 +131,10 @@ def test_same_seed_same_result(demos, algo):
     assert not torch.equal(params(a.agent), params(c.agent))
 
 
-@pytest.mark.parametrize("algo", ["moiq", "sac"])
+@pytest.mark.parametrize("algo", ["moiq", "sac", "moiq_pa"])
 def test_resume_equals_uninterrupted(demos, tmp_path, algo):
-    cfg = small(algo)
-    d = demos if algo != "sac" else None
+    cfg = small(algo, posterior_pretrain=20, posterior_batch=8) if algo == "moiq_pa" else small(algo)
+    d = {"sac": None, "moiq": demos, "moiq_pa": annotation.subsample(demos, 2, 1)}[algo]
     whole = train(cfg, d, progress=False)
     part = train(cfg, d, run_dir=tmp_path, progress=False, stop_after=370)  # "killed" after 370 steps
     assert part.history == whole.history[:1]
@@ -143,6 +144,8 @@ def test_resume_equals_uninterrupted(demos, tmp_path, algo):
     assert resumed.history == whole.history
     with pytest.raises(ValueError, match="different configuration"):
         train(small(algo, beta=1.0), d, run_dir=tmp_path, progress=False)
+    if algo == "moiq_pa":
+        assert all("posterior_accuracy" in h for h in resumed.history)
 
 
 def test_nan_loss_is_reported_with_its_step(demos, monkeypatch, tmp_path):
@@ -181,3 +184,9 @@ def test_bc_imitates_the_scripted_experts(demos):
     want = demos.vector_returns()[::2, 0]
     got = [v[0] for v in res.history[-1]["vector_return"]]
     np.testing.assert_allclose(got, want)
+
+
+def test_moiq_pa_needs_one_annotated_demonstration(demos):
+    unlabelled = annotation.subsample(demos, 2, 0)
+    with pytest.raises(ValueError, match="at least one annotated"):
+        train(small("moiq_pa"), unlabelled, progress=False)

@@ -155,3 +155,42 @@ def test_exercise_checks_for_chapter_5():
         exercises.check_trajectory_windows(
             lambda lengths, w: [(ep, s, s + (w or n)) for ep, n in enumerate(lengths)
                                 for s in range(0, n - (w or n) + 1, w or n)])
+
+
+@pytest.mark.parametrize("window", [None, 10])
+def test_annotator_labels_the_low_annotation_regime(demos, window):
+    """One annotated demonstration per preference is enough for P̂ to label the other 27 (seeded)."""
+    from moirl_lite.agents.posterior import PreferenceAnnotator
+
+    torch.manual_seed(0)
+    low = annotation.subsample(demos, 10, 1, seed=1)
+    ann = PreferenceAnnotator(low, PREFS, window=window, hidden=(64, 64), obs_low=[0, 0], obs_high=[11, 11])
+    assert len(ann.predicted) == 27
+    g = torch.Generator().manual_seed(0)
+    for _ in range(200):
+        ann.update(g)
+    assert ann.accuracy() == pytest.approx(1.0)
+    truth = low.preference_index(PREFS, "preference")[~low.annotated]
+    assert nmi(truth, ann.predicted) == pytest.approx(1.0)
+
+
+def test_disentanglement_of_the_experts_and_of_a_preference_blind_policy(demos):
+    """The experts themselves score NMI 1 / ENT 0; a policy that ignores ω scores NMI 0."""
+    from moirl_lite.envs.continuous_dst import ENV_ID
+    from moirl_lite.evaluate import actor_policy
+    from moirl_lite.experiment import disentanglement, train_classifier
+    from moirl_lite.nets import load_actor
+
+    classifier = train_classifier(demos, PREFS, steps=300, hidden=(64, 64))
+    experts = [actor_policy(load_actor(project_root() / f"data/dst/expert_{j}.pt")[0], deterministic=False)
+               for j in range(3)]
+
+    def by_preference(obs, w):
+        return experts[int(np.argmin([np.abs(np.asarray(w) - p).sum() for p in PREFS]))](obs, w)
+
+    torch.manual_seed(0)
+    good = disentanglement(by_preference, classifier, ENV_ID, PREFS, episodes=20)
+    assert good["nmi"] == pytest.approx(1.0) and good["ent"] == pytest.approx(0.0)
+    blind = disentanglement(lambda obs, w: experts[2](obs, PREFS[2]), classifier, ENV_ID, PREFS, episodes=20)
+    assert blind["nmi"] == pytest.approx(0.0, abs=1e-9)
+    assert blind["ent"] > 0.5

@@ -97,3 +97,90 @@ def predict_trajectories(net: PosteriorNet, obs, act, lengths, window: int | Non
     out = np.zeros((len(lengths), logp.shape[1]))
     np.add.at(out, windows[:, 0], logp)
     return out
+
+
+class PreferenceAnnotator:
+    """Algorithm 2's posterior side: trains P̂ (Eq. 10) and labels the unannotated demonstrations with ω̂.
+
+    Labelled data are the annotated expert trajectories (their ``label``) and the agent's own
+    recent episodes (the ω it acted under, ``keep`` per preference). Each :meth:`update` takes
+    ``steps`` gradient steps on ``batch`` windows, half expert and half agent (Eq. 10's two
+    expectations), then relabels every unannotated trajectory with its most probable preference.
+    """
+
+    def __init__(self, demos, preferences, window: int | None = None, hidden=(128, 128), lr: float = 1e-3,
+                 batch: int = 64, steps: int = 1, keep: int = 20, obs_low=None, obs_high=None):
+        self.W = np.asarray(preferences, dtype=np.float64)
+        self.window, self.batch, self.steps, self.keep = window, batch, steps, keep
+        labelled = np.flatnonzero(demos.annotated)
+        if len(labelled) == 0:
+            raise ValueError("MOIQ-PA needs at least one annotated demonstration (the paper uses one per preference).")
+        self.labelled = demos.select(labelled)
+        self.unlabelled = demos.select(np.flatnonzero(~demos.annotated)) if (~demos.annotated).any() else None
+        self.label_index = self.labelled.preference_index(self.W, "label")
+        self.true_index = (self.unlabelled.preference_index(self.W, "preference")
+                           if self.unlabelled is not None else np.zeros(0, dtype=np.int64))
+        self.net = PosteriorNet(demos.obs.shape[1], demos.act.shape[1], len(self.W), hidden, obs_low, obs_high)
+        self.opt = torch.optim.Adam(self.net.parameters(), lr=lr, foreach=True)
+        self.agent_episodes: list[dict] = []  # {"obs", "act", "pref"} of the agent's recent episodes
+        self.predicted = self.predict()
+
+    def add_agent_episode(self, obs, act, pref: int) -> None:
+        self.agent_episodes.append({"obs": torch.as_tensor(np.asarray(obs), dtype=torch.float32),
+                                    "act": torch.as_tensor(np.asarray(act), dtype=torch.float32), "pref": int(pref)})
+        mine = [k for k, e in enumerate(self.agent_episodes) if e["pref"] == pref]
+        if len(mine) > self.keep:
+            del self.agent_episodes[mine[0]]
+
+    def _sample(self, obs, act, lengths, labels, n: int, generator: torch.Generator) -> list:
+        """``n`` windows drawn uniformly from these trajectories, as (obs rows, act rows, label)."""
+        windows = trajectory_windows(lengths, self.window)
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        pick = torch.randint(len(windows), (n,), generator=generator).numpy()
+        return [(obs[starts[ep] + s: starts[ep] + e], act[starts[ep] + s: starts[ep] + e], labels[ep])
+                for ep, s, e in windows[pick]]
+
+    def update(self, generator: torch.Generator) -> float:
+        """Eq. 10 steps on expert and agent windows, then relabel; returns the last objective value."""
+        value = float("nan")
+        for _ in range(self.steps):
+            n_agent = self.batch // 2 if self.agent_episodes else 0
+            items = self._sample(self.labelled.obs, self.labelled.act, self.labelled.lengths, self.label_index,
+                                 self.batch - n_agent, generator)
+            if n_agent:
+                eps = self.agent_episodes
+                items += self._sample(torch.cat([e["obs"] for e in eps]).numpy(),
+                                      torch.cat([e["act"] for e in eps]).numpy(),
+                                      np.array([len(e["obs"]) for e in eps]), [e["pref"] for e in eps],
+                                      n_agent, generator)
+            lengths = np.array([len(o) for o, _, _ in items])
+            windows = np.stack([np.arange(len(items)), np.zeros(len(items), int), lengths], 1)
+            o, a, m = pack_windows(np.concatenate([o for o, _, _ in items]), np.concatenate([a for _, a, _ in items]),
+                                   np.concatenate([[0], np.cumsum(lengths)[:-1]]), windows)
+            objective = posterior_objective(self.net(o, a, m), torch.as_tensor([y for *_, y in items]))
+            self.opt.zero_grad()
+            (-objective).backward()
+            self.opt.step()
+            value = float(objective.detach())
+        self.predicted = self.predict()
+        return value
+
+    def predict(self) -> np.ndarray:
+        """ω̂ index for every unannotated trajectory (most probable under P̂)."""
+        if self.unlabelled is None:
+            return np.zeros(0, dtype=np.int64)
+        return predict_trajectories(self.net, self.unlabelled.obs, self.unlabelled.act, self.unlabelled.lengths,
+                                    self.window).argmax(1)
+
+    def accuracy(self) -> float:
+        """Share of unannotated trajectories whose ω̂ is their true preference (NaN if there are none)."""
+        return float(np.mean(self.predicted == self.true_index)) if len(self.true_index) else float("nan")
+
+    def state_dict(self) -> dict:
+        return {"net": self.net.state_dict(), "opt": self.opt.state_dict(), "agent_episodes": self.agent_episodes}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.net.load_state_dict(state["net"])
+        self.opt.load_state_dict(state["opt"])
+        self.agent_episodes = list(state["agent_episodes"])
+        self.predicted = self.predict()
