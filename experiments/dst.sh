@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every long-run result of Chapter 4, from scratch, on a CPU:
-#   3 SAC experts -> 10 demonstrations each -> MOIQ (beta = 5 and 0), IQ-Learn per preference, BC; 3 seeds.
+#   3 SAC experts -> 10 demonstrations each -> MOIQ (beta = 5 and 0), IQ-Learn per preference, BC; 3 seeds
+#   (5 for MOIQ with beta = 5).
 # Writes data/dst/ (experts, demonstrations) and results/dst/ (one JSON per run, with provenance).
 # Resumable: a step whose output exists is skipped, and a killed training resumes from runs/dst/.
 # JOBS=2 runs two trainings side by side (one thread each). Usage: bash experiments/dst.sh
@@ -43,6 +44,11 @@ for seed in 0 1 2; do
   out=$R/bc_seed$seed
   [ -f "$out.json" ] || echo "$CLI train --algo bc --config configs/dst/bc.json --seed $seed --demos $D/demos.npz \
 --keep-paths --no-progress --run-dir $RUNS/bc_seed$seed --results $out.json" >> "$RUNS/learners.txt"
+done
+for seed in 3 4; do  # MOIQ (beta = 5) gets two more seeds: its late collapse depends on the seed
+  out=$R/moiq_beta5_seed$seed
+  [ -f "$out.json" ] || echo "$CLI train --algo moiq --config configs/dst/moiq.json --beta 5 --seed $seed \
+--demos $D/demos.npz --keep-paths --no-progress --run-dir $RUNS/moiq_beta5_seed$seed --results $out.json" >> "$RUNS/learners.txt"
 done
 queue "$RUNS/learners.txt"
 echo "done: $(ls "$R" | wc -l) results files in $R"
