@@ -83,14 +83,13 @@ def evaluate(policy: Policy, env_id: str, preferences, episodes: int = 10, seed:
     return [rollout(policy, env_id, w, episodes, seed) for w in np.atleast_2d(preferences)]
 
 
-def normalized_scores(agent: list[Rollouts], random: list[Rollouts], expert_scores) -> np.ndarray:
-    """Normalized return per preference, (R − R_random)/(R_expert − R_random), on ωᵀ-scalarized returns.
+def normalized_scores(scores, random_scores, expert_scores) -> np.ndarray:
+    """Normalized return per preference, (R − R_random)/(R_expert − R_random), on ωᵀ-scalarized mean returns.
 
     The convention of the paper's Tables 2 and 5: 0 is random, 1 is the expert (the mean of its
     demonstrations).
     """
-    return np.array([normalized_return(a.scalar_returns.mean(), r.scalar_returns.mean(), e)
-                     for a, r, e in zip(agent, random, np.asarray(expert_scores, dtype=float))])
+    return np.atleast_1d(normalized_return(scores, random_scores, expert_scores))
 
 
 def transfer(policy: Policy, env_id: str, weights, ref, episodes: int = 10, seed: int = 20_000) -> dict:

@@ -81,11 +81,7 @@ def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episode
     random = random if random is not None else random_scores(env_id, preferences)
     expert = expert_scores(demos, preferences)
 
-    class _R:  # normalized_scores wants objects with scalar_returns
-        def __init__(self, v):
-            self.scalar_returns = np.array([v])
-
-    norm = normalized_scores(rolls, [_R(r) for r in random], expert)
+    norm = normalized_scores([float(r.scalar_returns.mean()) for r in rolls], random, expert)
     return {"preferences": np.asarray(preferences).tolist(),
             "vector_return": [r.mean_vector_return.tolist() for r in rolls],
             "scalar_return": [float(r.scalar_returns.mean()) for r in rolls],
@@ -116,7 +112,7 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     expert = expert_scores(demos, config.preferences)
 
     def mean_normalized(row):
-        return float(np.mean([(s - r) / (e - r) for s, r, e in zip(row["scalar_return"], random, expert)]))
+        return float(np.mean(normalized_scores(row["scalar_return"], random, expert)))
 
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
     episodes = config.eval_episodes
