@@ -26,6 +26,7 @@ import torch
 from .demos import Demonstrations
 from .experiment import (
     actor_meta,
+    best_network,
     collect_from_experts,
     learn_from_demos,
     save_trained_actor,
@@ -108,7 +109,7 @@ def cmd_train(args) -> dict:
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths)
     if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
         Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
-        save_actor(result.best_actor_module, args.actor_out, actor_meta(config))
+        save_actor(best_network(result), args.actor_out, actor_meta(config))
     return {"config": config, "results": out}
 
 

@@ -78,9 +78,17 @@ def rollout(policy: Policy, env_id: str, preference, episodes: int = 10, seed: i
     return Rollouts(w, np.array(returns), np.array(lengths), paths)
 
 
-def evaluate(policy: Policy, env_id: str, preferences, episodes: int = 10, seed: int = 10_000) -> list[Rollouts]:
+def evaluate(policy: Policy, env_id: str, preferences, episodes: int = 10, seed: int = 10_000,
+             keep_paths: bool = False) -> list[Rollouts]:
     """:func:`rollout` for each preference (evaluation seeds are disjoint from training seeds)."""
-    return [rollout(policy, env_id, w, episodes, seed) for w in np.atleast_2d(preferences)]
+    return [rollout(policy, env_id, w, episodes, seed, keep_paths=keep_paths) for w in np.atleast_2d(preferences)]
+
+
+def summarize(rolls: list[Rollouts]) -> dict:
+    """Per-preference mean vector return, ωᵀ return and length of :func:`evaluate`'s output, as plain lists."""
+    return {"vector_return": [r.mean_vector_return.tolist() for r in rolls],
+            "scalar_return": [float(r.scalar_returns.mean()) for r in rolls],
+            "length": [float(r.lengths.mean()) for r in rolls]}
 
 
 def normalized_scores(scores, random_scores, expert_scores) -> np.ndarray:

@@ -11,7 +11,7 @@ import torch
 
 from .demos import Demonstrations, collect_demonstrations
 from .envs.preference import make_env
-from .evaluate import actor_policy, evaluate, normalized_scores, random_policy, transfer
+from .evaluate import actor_policy, evaluate, normalized_scores, random_policy, summarize, transfer
 from .nets import save_actor
 from .preferences import transfer_sweep
 from .train import TrainConfig, TrainResult, train
@@ -75,18 +75,13 @@ def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episode
 
     ``keep_paths`` adds each preference's first evaluation episode as a list of observations.
     """
-    from .evaluate import rollout
-
-    rolls = [rollout(actor_policy(actor), env_id, w, episodes, 10_000, keep_paths=keep_paths) for w in preferences]
+    rolls = evaluate(actor_policy(actor), env_id, preferences, episodes, keep_paths=keep_paths)
     random = random if random is not None else random_scores(env_id, preferences)
     expert = expert_scores(demos, preferences)
-
-    norm = normalized_scores([float(r.scalar_returns.mean()) for r in rolls], random, expert)
-    return {"preferences": np.asarray(preferences).tolist(),
-            "vector_return": [r.mean_vector_return.tolist() for r in rolls],
-            "scalar_return": [float(r.scalar_returns.mean()) for r in rolls],
-            "length": [float(r.lengths.mean()) for r in rolls],
-            "random_score": random, "expert_score": expert, "normalized_return": norm.tolist(),
+    summary = summarize(rolls)
+    return {"preferences": np.asarray(preferences).tolist(), **summary,
+            "random_score": random, "expert_score": expert,
+            "normalized_return": normalized_scores(summary["scalar_return"], random, expert).tolist(),
             **({"paths": [r.paths[0].tolist() for r in rolls]} if keep_paths else {})}
 
 
@@ -94,6 +89,16 @@ def sweep_policy(actor, env_id: str, episodes: int = 5) -> dict:
     """The paper's transfer sweep ω = [1 − 0.05i, 0.05i], i = 1..19, with HV and EUM (Tables 3, 6)."""
     out = transfer(actor_policy(actor), env_id, transfer_sweep(), HV_REFERENCE[env_id], episodes)
     return {k: (v.tolist() if isinstance(v, np.ndarray) else float(v)) for k, v in out.items()}
+
+
+def best_network(result: TrainResult):
+    """The actor of the run's best periodic evaluation (the final actor if nothing was ranked)."""
+    import copy
+
+    actor = copy.deepcopy(result.agent.actor)
+    if result.best_actor is not None:
+        actor.load_state_dict(result.best_actor)
+    return actor
 
 
 def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
@@ -105,8 +110,6 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     paper's Table 5 and Figure 3). The transfer sweep uses the best network. For IQ
     (single-objective) pass one preference in ``config.preferences``.
     """
-    import copy
-
     torch.set_num_threads(1)
     random = random_scores(config.env_id, config.preferences)
     expert = expert_scores(demos, config.preferences)
@@ -117,15 +120,12 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
     episodes = config.eval_episodes
     final = score_policy(result.agent.actor, config.env_id, config.preferences, demos, episodes, random, keep_paths)
-    best_actor = copy.deepcopy(result.agent.actor)
-    if result.best_actor is not None:
-        best_actor.load_state_dict(result.best_actor)
+    best_actor = best_network(result)
     best = score_policy(best_actor, config.env_id, config.preferences, demos, episodes, random, keep_paths)
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
            "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time}
     if sweep:
         out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
-    result.best_actor_module = best_actor
     return result, out
 
 

@@ -26,7 +26,7 @@ from .agents import BC, MOIQ, SAC, Batch, ReplayBuffer
 from .agents.posterior import PreferenceAnnotator
 from .demos import Demonstrations
 from .envs.preference import PreferenceEnv, make_env
-from .evaluate import actor_policy, evaluate
+from .evaluate import actor_policy, evaluate, summarize
 from .preferences import validate_preferences
 
 ALGOS = ("sac", "moiq", "moiq_pa", "iq", "bc")
@@ -147,10 +147,7 @@ def _check_finite(info: dict, step: int, config: TrainConfig) -> None:
 
 def _eval_row(agent, config: TrainConfig, step: int) -> dict:
     rolls = evaluate(actor_policy(agent.actor), config.env_id, config.preferences, config.eval_episodes)
-    return {"step": step,
-            "vector_return": [r.mean_vector_return.tolist() for r in rolls],
-            "scalar_return": [float(r.scalar_returns.mean()) for r in rolls],
-            "length": [float(r.lengths.mean()) for r in rolls]}
+    return {"step": step, **summarize(rolls)}
 
 
 def save_checkpoint(path: Path, state: dict) -> None:
