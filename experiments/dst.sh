@@ -45,7 +45,7 @@ for seed in 0 1 2; do
   [ -f "$out.json" ] || echo "$CLI train --algo bc --config configs/dst/bc.json --seed $seed --demos $D/demos.npz \
 --keep-paths --no-progress --run-dir $RUNS/bc_seed$seed --results $out.json" >> "$RUNS/learners.txt"
 done
-for seed in 3 4; do  # MOIQ (beta = 5) gets two more seeds: its late collapse depends on the seed
+for seed in 3 4; do  # MOIQ (beta = 5) gets two more seeds: without the absorbing state, these two failed
   out=$R/moiq_beta5_seed$seed
   [ -f "$out.json" ] || echo "$CLI train --algo moiq --config configs/dst/moiq.json --beta 5 --seed $seed \
 --demos $D/demos.npz --keep-paths --no-progress --run-dir $RUNS/moiq_beta5_seed$seed --results $out.json" >> "$RUNS/learners.txt"

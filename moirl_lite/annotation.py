@@ -94,3 +94,39 @@ def imbalanced(demos: Demonstrations, counts, labeled: int = 1, seed: int = 0) -
     out.label = out.preference.copy()
     out.annotated = np.concatenate(annotated)
     return out
+
+
+REGIMES = ("as-is", "full", "low", "one-percent", "noisy", "imbalanced:x,y,z")
+
+
+def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstrations:
+    """The named regime of the paper applied to ``demos`` (the command line's ``--regime``).
+
+    ``as-is`` keeps the file's labels; ``full``; ``low`` = 10 per preference, 1 labelled; ``one-percent``
+    = 100 per preference, 1 labelled; ``noisy`` = ``low`` with Table 4's wrong labels;
+    ``imbalanced:x,y,z`` = Figure 9's counts, 1 labelled each. ``seed`` picks the labelled ones.
+    """
+    if regime == "as-is":
+        return demos
+    if regime == "full":
+        return full(demos)
+    if regime == "low":
+        return subsample(demos, 10, 1, seed)
+    if regime == "one-percent":
+        return subsample(demos, 100, 1, seed)
+    if regime == "noisy":
+        return noisy(subsample(demos, 10, 1, seed))
+    if regime.startswith("imbalanced:"):
+        return imbalanced(demos, [int(c) for c in regime.split(":", 1)[1].split(",")], 1, seed)
+    raise ValueError(f"Unknown annotation regime {regime!r}; choose one of {REGIMES}.")
+
+
+def label_preferences(regime: str, preferences) -> list:
+    """The preferences a learner is told under ``regime``: Table 4's wrong ones for ``noisy``, else the true ones."""
+    if regime != "noisy":
+        return [list(map(float, w)) for w in preferences]
+    table = {tuple(np.round(k, 12)): v for k, v in TABLE4_NOISY_2D.items()}
+    try:
+        return [list(table[tuple(np.round(w, 12))]) for w in np.asarray(preferences, dtype=float)]
+    except KeyError as err:
+        raise ValueError(f"Table 4 gives no misspecified label for preference {list(err.args[0])}.") from None

@@ -23,15 +23,19 @@ from pathlib import Path
 
 import torch
 
+from . import annotation
 from .demos import Demonstrations
+from .evaluate import actor_policy
 from .experiment import (
     actor_meta,
     best_network,
     collect_from_experts,
+    disentanglement,
     learn_from_demos,
     save_trained_actor,
     score_policy,
     sweep_policy,
+    train_classifier,
 )
 from .nets import load_actor, save_actor
 from .provenance import git_commit, provenance, write_results
@@ -67,6 +71,8 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--critic-lr", dest="critic_lr", type=float)
     p.add_argument("--lr", type=float)
     p.add_argument("--iq-loss", dest="iq_loss", choices=["value", "v0"])
+    p.add_argument("--absorbing", action=argparse.BooleanOptionalAction, default=None,
+                   help="DAC absorbing state after termination (MOIQ/IQ)")
     p.add_argument("--eval-every", dest="eval_every", type=int)
     p.add_argument("--eval-episodes", dest="eval_episodes", type=int)
     p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int)
@@ -100,17 +106,26 @@ def cmd_collect(args) -> dict:
 
 
 def cmd_train(args) -> dict:
-    demos = Demonstrations.load(args.demos)
+    all_demos = Demonstrations.load(args.demos)
     overrides = {"algo": args.algo}
     if args.preferences:
         overrides["preferences"] = _preferences(args.preferences)
     config = _config(args, **overrides)
+    true_prefs = config.preferences
+    demos = annotation.apply_regime(all_demos, args.regime, config.seed)
+    if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
+        config = TrainConfig(**{**config.to_dict(), "preferences": annotation.label_preferences("noisy", true_prefs)})
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
-                                   sweep=not args.no_sweep, keep_paths=args.keep_paths)
+                                   sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs)
+    out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
+    if args.disentangle:  # Table 1: NMI/ENT of the best network, classified by a net fitted to all demos
+        classifier = train_classifier(all_demos, true_prefs, seed=config.seed)
+        out["disentanglement"] = disentanglement(actor_policy(best_network(result)), classifier, config.env_id,
+                                                 config.preferences, episodes=args.disentangle)
     if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
         Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
         save_actor(best_network(result), args.actor_out, actor_meta(config))
-    return {"config": config, "results": out}
+    return {"config": {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}, "results": out}
 
 
 def cmd_evaluate(args) -> dict:
@@ -156,6 +171,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", required=True)
     p.add_argument("--preferences", help="training preferences, e.g. '0.9,0.1;0.5,0.5;0.1,0.9' (IQ: one)")
     p.add_argument("--no-sweep", action="store_true")
+    p.add_argument("--regime", default="as-is", help=f"annotation regime, one of {annotation.REGIMES} (Chapter 5)")
+    p.add_argument("--disentangle", type=int, default=0, metavar="EPISODES",
+                   help="also report NMI/ENT (Table 1) from this many rollouts per preference")
     p.add_argument("--actor-out", dest="actor_out", help="save the best network here (.pt)")
     p.add_argument("--keep-paths", dest="keep_paths", action="store_true",
                    help="store one evaluation episode's observations per preference (small envs only)")

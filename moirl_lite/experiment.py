@@ -70,16 +70,22 @@ def collect_from_experts(experts: list, env_id: str, episodes: int = 10, seed: i
 
 
 def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episodes: int = 10,
-                 random: list[float] | None = None, keep_paths: bool = False) -> dict:
+                 random: list[float] | None = None, keep_paths: bool = False, true_preferences=None) -> dict:
     """Vector and scalar returns per preference and the normalized return against random and expert.
 
+    The policy is run conditioned on ``preferences``; its returns are scalarized and compared with
+    the demonstrators of ``true_preferences`` (default: the same). They differ when the learner was
+    told wrong labels (Table 4): π(·|s, ω_label) is judged by the preference of the expert it imitates.
     ``keep_paths`` adds each preference's first evaluation episode as a list of observations.
     """
+    true_preferences = preferences if true_preferences is None else true_preferences
     rolls = evaluate(actor_policy(actor), env_id, preferences, episodes, keep_paths=keep_paths)
-    random = random if random is not None else random_scores(env_id, preferences)
-    expert = expert_scores(demos, preferences)
+    random = random if random is not None else random_scores(env_id, true_preferences)
+    expert = expert_scores(demos, true_preferences)
     summary = summarize(rolls)
-    return {"preferences": np.asarray(preferences).tolist(), **summary,
+    summary["scalar_return"] = [float((r.vector_returns @ np.asarray(w)).mean()) for r, w in zip(rolls, true_preferences)]
+    return {"preferences": np.asarray(preferences).tolist(), "true_preferences": np.asarray(true_preferences).tolist(),
+            **summary,
             "random_score": random, "expert_score": expert,
             "normalized_return": normalized_scores(summary["scalar_return"], random, expert).tolist(),
             **({"paths": [r.paths[0].tolist() for r in rolls]} if keep_paths else {})}
@@ -102,26 +108,32 @@ def best_network(result: TrainResult):
 
 
 def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
-                     sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False) -> tuple[TrainResult, dict]:
+                     sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False,
+                     true_preferences=None) -> tuple[TrainResult, dict]:
     """Train MOIQ / IQ / BC on ``demos`` and score it: per-preference returns, normalized return, sweep.
 
     Scores are reported twice: for the final network (``final``) and for the network of the
     periodic evaluation with the highest mean normalized return (``best``, the protocol of the
     paper's Table 5 and Figure 3). The transfer sweep uses the best network. For IQ
-    (single-objective) pass one preference in ``config.preferences``.
+    (single-objective) pass one preference in ``config.preferences``. ``true_preferences`` are the
+    demonstrators' real preferences when the learner was told others (see :func:`score_policy`).
     """
     torch.set_num_threads(1)
-    random = random_scores(config.env_id, config.preferences)
-    expert = expert_scores(demos, config.preferences)
+    W_true = np.asarray(config.preferences if true_preferences is None else true_preferences, dtype=float)
+    random = random_scores(config.env_id, W_true)
+    expert = expert_scores(demos, W_true)
 
     def mean_normalized(row):
-        return float(np.mean(normalized_scores(row["scalar_return"], random, expert)))
+        scores = (np.asarray(row["vector_return"]) * W_true).sum(1)
+        return float(np.mean(normalized_scores(scores, random, expert)))
 
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
     episodes = config.eval_episodes
-    final = score_policy(result.agent.actor, config.env_id, config.preferences, demos, episodes, random, keep_paths)
+    score = lambda actor: score_policy(actor, config.env_id, config.preferences, demos, episodes, random,
+                                       keep_paths, W_true.tolist())
+    final = score(result.agent.actor)
     best_actor = best_network(result)
-    best = score_policy(best_actor, config.env_id, config.preferences, demos, episodes, random, keep_paths)
+    best = score(best_actor)
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
            "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time}
     if sweep:

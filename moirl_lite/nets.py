@@ -74,18 +74,27 @@ class Actor(nn.Module):
 class VectorCritic(nn.Module):
     """Q(s, a, ω) ∈ ℝᵈ, with ``heads`` independent copies (2 for SAC's clipped double Q).
 
-    ``forward`` returns shape ``(heads, B, d)``.
+    ``forward`` returns shape ``(heads, B, d)``. With ``absorbing=True`` the critic also has
+    Q(s_abs, ω) ∈ ℝᵈ, the value of the absorbing state that every episode enters when it
+    terminates (Kostrikov et al. 2019, "DAC"); it depends on ω only, since nothing is decided there.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, pref_dim: int, reward_dim: int, hidden=(256, 256),
-                 heads: int = 1, obs_low=None, obs_high=None):
+                 heads: int = 1, obs_low=None, obs_high=None, absorbing: bool = False):
         super().__init__()
         self.scale = ObsScaler(obs_low, obs_high, obs_dim)
         self.heads = nn.ModuleList(mlp(obs_dim + act_dim + pref_dim, reward_dim, tuple(hidden)) for _ in range(heads))
+        self.absorbing = mlp(pref_dim, reward_dim, (64,)) if absorbing else None
 
     def forward(self, obs, act, pref) -> torch.Tensor:
         x = torch.cat([self.scale(obs), act, pref], -1)
         return torch.stack([head(x) for head in self.heads])
+
+    def absorbing_value(self, pref) -> torch.Tensor:
+        """Q(s_abs, ω) = V(s_abs, ω), shaped (B, d)."""
+        if self.absorbing is None:
+            raise ValueError("This critic was built without an absorbing state (absorbing=False).")
+        return self.absorbing(pref)
 
 
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:

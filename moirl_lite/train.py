@@ -62,6 +62,7 @@ class TrainConfig:
     actor_lr: float = 3e-5
     reg_alpha: float = 0.5
     iq_loss: str = "value"
+    absorbing: bool = False  # DAC's absorbing state after termination (see agents.iq)
     # MOIQ-PA (Algorithm 2): the posterior network P̂(ω|τ)
     window: int | None = None  # steps per posterior window; None = the whole trajectory
     posterior_lr: float = 1e-3
@@ -107,7 +108,8 @@ def build_agent(config: TrainConfig, obs_space, act_space):
     if config.algo in ("moiq", "moiq_pa", "iq"):
         return MOIQ(*dims, beta=config.beta if config.algo == "moiq" else 0.0, critic_lr=config.critic_lr,
                     actor_lr=config.actor_lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
-                    reg_alpha=config.reg_alpha, loss=config.iq_loss, **kw)
+                    reg_alpha=config.reg_alpha, loss=config.iq_loss,
+                    absorbing=config.absorbing, **kw)
     return BC(*dims, lr=config.lr, **kw)
 
 
@@ -285,10 +287,10 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             if done:
                 episode_obs, episode_act = [], []
             if step >= config.warmup:
-                policy = buffer.sample(config.batch_size, sampler)
                 if config.algo == "sac":
-                    info = agent.update(policy)
-                else:
+                    info = agent.update(buffer.sample(config.batch_size, sampler))
+                else:  # Eq. 8 is a sum of one objective per preference: each gets its share of ρ_π too
+                    policy = sample_balanced(buffer.contents(), config.batch_size, n, sampler)
                     info = agent.update(expert_rows(), policy)
         step += 1
         steps_this_call += 1

@@ -95,6 +95,58 @@ def test_one_preference_is_iq_learn(variant):
     assert parts["consensus"] == 0.0
 
 
+def test_absorbing_state_rows_and_rewards():
+    """DAC's absorbing state: one s_abs row per terminal row; terminal rows bootstrap from V̄(s_abs, ω)."""
+    agent = make_moiq(PREFS, beta=5.0, absorbing=True)
+    batch = random_batch(9, seed=6)
+    terminal = torch.nonzero(batch.done > 0).flatten()
+    assert 0 < len(terminal) < len(batch)
+    ext, source, is_abs = agent.with_absorbing(batch)
+    assert len(ext) == len(batch) + len(terminal) and int(is_abs.sum()) == len(terminal)
+    assert torch.equal(source[is_abs], terminal) and torch.equal(ext.pref[is_abs], batch.pref[terminal])
+    torch.manual_seed(1)
+    rewards = agent.forward(ext, is_abs)[0]
+    torch.manual_seed(1)
+    n, B = 3, len(ext)
+    W = agent.preferences
+    a2, logp2 = agent.actor.sample(torch.cat([ext.next_obs.repeat(n, 1), ext.obs]),
+                                   torch.cat([W.repeat_interleave(B, 0), W[ext.pref]]))
+    for j in range(n):
+        wj = W[j].expand(B, -1)
+        q = agent.critic(ext.obs, ext.act, wj)[0]
+        v_next = agent.critic_target(ext.next_obs, a2[j * B:(j + 1) * B], wj)[0] - agent.alpha * logp2[j * B:(j + 1) * B, None]
+        q_abs, v_abs = agent.critic.absorbing_value(wj), agent.critic_target.absorbing_value(wj)
+        ends = ((ext.done > 0) | is_abs)[:, None]
+        expected = torch.where(is_abs[:, None], q_abs, q) - 0.99 * torch.where(ends, v_abs, v_next)
+        np.testing.assert_allclose(rewards[j].detach().numpy(), expected.detach().numpy(), atol=1e-5)
+    plain = make_moiq(PREFS, beta=5.0)  # without the absorbing state nothing is added
+    assert len(plain.with_absorbing(batch)[0]) == len(batch)
+
+
+def test_absorbing_state_prices_early_termination():
+    """Experts end after 20 steps on average: if the policy ends every step, s_abs's learned reward
+    turns clearly negative; if it ends as often as the experts, it stays near 0.
+
+    Without an absorbing state the value after termination is fixed at 0 whatever the data say;
+    with it, ending more often than the experts is what IQ's occupancy matching makes cost
+    (Kostrikov et al. 2019). The states are the same random draws for experts and policy.
+    """
+    absorbing_reward = {}
+    for p_end in (1 / 20, 1.0):
+        g = torch.Generator().manual_seed(7)
+
+        def rows(B, p):
+            b = random_batch(B, n=1, seed=int(torch.randint(1000, (1,), generator=g)))
+            b.done = (torch.rand(B, generator=g) < p).float()
+            return b
+        agent = make_moiq([[0.5, 0.5]], beta=0.0, absorbing=True, critic_lr=3e-3)
+        for _ in range(200):
+            info = agent.update(rows(64, 1 / 20), rows(64, p_end))
+        absorbing_reward[p_end] = info["absorbing_reward"]
+    assert absorbing_reward[1.0] < -0.5
+    assert abs(absorbing_reward[1 / 20]) < 0.2
+
+
 def test_consensus_term_pulls_rewards_together():
     """Same start, same data: with β = 50 the preferences' rewards stay far closer than with β = 0."""
     batch = random_batch(64, seed=5)

@@ -61,3 +61,32 @@ def test_collect_is_seeded(tmp_path):
         main(["collect", "--experts", str(e), "--episodes", "3", "--seed", "7", "--out", str(tmp_path / f"d{k}.npz")])
     a, b = (Demonstrations.load(tmp_path / f"d{k}.npz") for k in (1, 2))
     np.testing.assert_array_equal(a.act, b.act)
+
+
+def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
+    """Under ``--regime noisy`` the learner is told Table 4's wrong preferences; its scores and NMI/ENT
+    are still computed against the demonstrators' true preferences."""
+    from moirl_lite.demos import collect_demonstrations, concatenate
+    from moirl_lite.envs.continuous_dst import ENV_ID
+
+    def scripted(obs, pref):  # right until column 1 + 8ω₁, then down
+        return np.array([0.999, 0.0] if obs[0] < 1 + 8 * pref[0] else [0.0, 0.999], np.float32)
+
+    prefs = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
+    concatenate(*[collect_demonstrations(scripted, ENV_ID, w, 10, seed=i) for i, w in enumerate(prefs)]
+                ).save(tmp_path / "d.npz")
+    main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "noisy",
+          "--window", "10", "--disentangle", "3", "--no-sweep", "--results", str(tmp_path / "pa.json")])
+    out = read_results(tmp_path / "pa.json")
+    res, config = out["results"], out["provenance"]["config"]
+    assert config["preferences"] == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
+    assert config["true_preferences"] == prefs and config["regime"] == "noisy"
+    assert res["annotated"] == 3 and res["trajectories"] == 30
+    best = res["best"]
+    assert best["true_preferences"] == prefs
+    R, W = np.asarray(best["vector_return"]), np.asarray(prefs)
+    np.testing.assert_allclose(best["scalar_return"], (R * W).sum(1), atol=1e-9)
+    assert 0.0 <= res["disentanglement"]["nmi"] <= 1.0
+    assert np.asarray(res["disentanglement"]["confusion"]).sum() == 3 * 3
+    with pytest.raises(ValueError, match="regime"):
+        main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "lots"])

@@ -56,6 +56,10 @@ class ReplayBuffer:
         idx = torch.randint(self.size, (batch_size,), generator=generator)
         return Batch(**{k: v[idx] for k, v in self.data.items()})
 
+    def contents(self) -> Batch:
+        """Every stored transition as one :class:`Batch` (views, not copies)."""
+        return Batch(**{k: v[: self.size] for k, v in self.data.items()})
+
     def state_dict(self) -> dict:
         return {"data": {k: v[: self.size].clone() for k, v in self.data.items()}, "size": self.size, "pos": self.pos}
 

@@ -17,7 +17,15 @@ rows. The actor minimizes Eq. 9, E_μ[α log π(ã|s,ω) − ωᵀQ(s,ã,ω)].
 With one preference and β = 0 every term depends on Q only through the scalar ωᵀQ(s,a,ω), so
 this is exactly IQ-Learn's online loss (χ² on all rows, the ``value`` or ``v0`` variant, target
 critic for V(s′)) for the scalar critic ωᵀQ — the "IQ" baseline of Table 5.
-Every preference is evaluated in one forward pass of n·B rows. Taught in Chapter 4.
+Every preference is evaluated in one forward pass of n·B rows.
+
+``absorbing=True`` treats termination as DAC does (Kostrikov et al. 2019): an episode that
+terminates enters an absorbing state s_abs and stays there, so a terminal row bootstraps from
+V(s_abs, ω) instead of 0, and each terminal row in a batch brings one s_abs → s_abs row (one per
+episode, as DAC stores it) whose reward r(s_abs) = (1 − γ)·Q(s_abs, ω) is learned like any other.
+Without it, T^π Q fixes the value after termination at 0, which hands the learner a free choice
+of the sign of "ending now" (termination bias); with it, ending early costs what the experts'
+occupancy says it should. Taught in Chapter 4.
 """
 
 from __future__ import annotations
@@ -56,26 +64,46 @@ class MOIQ:
     def __init__(self, obs_dim: int, act_dim: int, preferences, beta: float = 5.0, hidden=(256, 256),
                  critic_lr: float = 3e-4, actor_lr: float = 3e-5, gamma: float = 0.99, tau: float = 0.005,
                  alpha: float = 0.01, reg_alpha: float = 0.5, loss: str = "value", use_target: bool = True,
-                 obs_low=None, obs_high=None):
+                 absorbing: bool = False, obs_low=None, obs_high=None):
         if loss not in ("value", "v0"):
             raise ValueError(f"loss must be 'value' or 'v0', got {loss!r}.")
         self.preferences = torch.as_tensor(preferences, dtype=torch.float32)
         _n, d = self.preferences.shape
         self.beta, self.gamma, self.tau, self.alpha = float(beta), gamma, tau, alpha
         self.chi2 = 1.0 / (4.0 * reg_alpha)
-        self.loss, self.use_target = loss, use_target
+        self.loss, self.use_target, self.absorbing = loss, use_target, absorbing
         self.actor = Actor(obs_dim, act_dim, d, hidden, obs_low, obs_high)
-        self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high)
+        self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high,
+                                   absorbing=absorbing)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=actor_lr, foreach=True)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=critic_lr, foreach=True)
 
-    def forward(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def with_absorbing(self, batch: Batch) -> tuple[Batch, torch.Tensor, torch.Tensor]:
+        """``batch`` plus one s_abs → s_abs row per terminal row, with the preference of that row.
+
+        Returns the longer batch, the index of the row each row came from (so flags such as
+        "expert" carry over) and a mask of the absorbing rows. Without ``absorbing`` nothing is added.
+        """
+        rows = torch.arange(len(batch))
+        if not self.absorbing or not (batch.done > 0).any():
+            return batch, rows, torch.zeros(len(batch), dtype=torch.bool)
+        ends = rows[batch.done > 0]
+        k = len(ends)
+        blank = lambda x: torch.zeros(k, *x.shape[1:])  # s_abs has no coordinates; the critic never reads them
+        extra = Batch(blank(batch.obs), blank(batch.act), blank(batch.reward), blank(batch.next_obs),
+                      torch.zeros(k), batch.pref[ends])
+        is_abs = torch.cat([torch.zeros(len(batch), dtype=torch.bool), torch.ones(k, dtype=torch.bool)])
+        return Batch.cat(batch, extra), torch.cat([rows, ends]), is_abs
+
+    def forward(self, batch: Batch, is_abs: torch.Tensor | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Everything the critic loss needs, in one actor pass and one critic pass of (n + 1)·B rows.
 
         Returns ``rewards`` r_j(s,a) and ``bootstrap`` γ(1 − done)V̄(s′,ω_j) for every training
         preference j on every row, each (n, B, d), and ``v`` = V(s, ω_own) for the row's own
         preference, (B, d), with V(s,ω) = Q(s,ã,ω) − α log π(ã|s,ω)·1 from one sample ã ~ π(·|s,ω).
+        ``is_abs`` marks absorbing-state rows (see :meth:`with_absorbing`).
         """
         n, B = len(self.preferences), len(batch)
         w_own = self.preferences[batch.pref]
@@ -86,11 +114,23 @@ class MOIQ:
         v_critic = self.critic_target if self.use_target else self.critic
         with torch.no_grad() if self.use_target else torch.enable_grad():
             v_next = v_critic(rep(batch.next_obs), a[: n * B], w_all)[0] - self.alpha * logp[: n * B, None]
+            if self.absorbing:  # after a termination (and after s_abs) comes s_abs
+                is_abs = torch.zeros(B, dtype=torch.bool) if is_abs is None else is_abs
+                next_abs = rep((batch.done > 0) | is_abs)
+                v_abs = v_critic.absorbing_value(self.preferences).repeat_interleave(B, 0)  # n values, not n·B
+                v_next = torch.where(next_abs[:, None], v_abs, v_next)
         q = self.critic(torch.cat([rep(batch.obs), batch.obs]), torch.cat([rep(batch.act), a[n * B:]]),
                         torch.cat([w_all, w_own]))[0]
-        v = q[n * B:] - self.alpha * logp[n * B:, None]
+        logp_own, done = logp[n * B:], batch.done
+        if self.absorbing:
+            at_abs = torch.cat([rep(is_abs), is_abs])
+            q_abs = self.critic.absorbing_value(self.preferences)  # (n, d)
+            q = torch.where(at_abs[:, None], torch.cat([q_abs.repeat_interleave(B, 0), q_abs[batch.pref]]), q)
+            logp_own = torch.where(is_abs, 0.0, logp_own)  # one action at s_abs: no entropy
+            done = torch.zeros_like(done)  # every s′ now has a value
+        v = q[n * B:] - self.alpha * logp_own[:, None]
         q, v_next = q[: n * B].view(n, B, -1), v_next.view(n, B, -1)
-        rewards = inverse_soft_bellman(q, v_next, batch.done, self.gamma)
+        rewards = inverse_soft_bellman(q, v_next, done, self.gamma)
         return rewards, q - rewards, v
 
     def all_rewards(self, batch: Batch) -> torch.Tensor:
@@ -99,11 +139,10 @@ class MOIQ:
 
     def critic_loss(self, expert: Batch, policy: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         """The negative of Eq. 8 on expert rows and policy rows (μ = their union), with its parts."""
-        batch = Batch.cat(expert, policy)
-        is_expert = torch.zeros(len(batch), dtype=torch.bool)
-        is_expert[: len(expert)] = True
+        batch, source, is_abs = self.with_absorbing(Batch.cat(expert, policy))
+        is_expert = source < len(expert)
         w = self.preferences[batch.pref]
-        rewards, bootstrap, v = self.forward(batch)
+        rewards, bootstrap, v = self.forward(batch, is_abs)
         rows = torch.arange(len(batch))
         r_own = rewards[batch.pref, rows]
         scalar_r = (w * r_own).sum(-1)
@@ -119,6 +158,8 @@ class MOIQ:
         loss = -expert_term + value_term + chi2_term + self.beta * consensus
         parts = {"critic_loss": loss, "expert_reward": expert_term, "value_term": value_term, "chi2": chi2_term,
                  "consensus": consensus, "policy_reward": scalar_r[~is_expert].mean() if (~is_expert).any() else 0.0}
+        if self.absorbing:
+            parts["absorbing_reward"] = scalar_r[is_abs].mean() if is_abs.any() else 0.0
         return loss, {k: float(torch.as_tensor(v).detach()) for k, v in parts.items()}
 
     def actor_loss(self, batch: Batch) -> torch.Tensor:

@@ -118,12 +118,23 @@ class PreferenceAnnotator:
         self.labelled = demos.select(labelled)
         self.unlabelled = demos.select(np.flatnonzero(~demos.annotated)) if (~demos.annotated).any() else None
         self.label_index = self.labelled.preference_index(self.W, "label")
-        self.true_index = (self.unlabelled.preference_index(self.W, "preference")
-                           if self.unlabelled is not None else np.zeros(0, dtype=np.int64))
+        self.true_index = self._correct_labels()
         self.net = PosteriorNet(demos.obs.shape[1], demos.act.shape[1], len(self.W), hidden, obs_low, obs_high)
         self.opt = torch.optim.Adam(self.net.parameters(), lr=lr, foreach=True)
         self.agent_episodes: list[dict] = []  # {"obs", "act", "pref"} of the agent's recent episodes
         self.predicted = self.predict()
+
+    def _correct_labels(self) -> np.ndarray:
+        """For each unannotated trajectory, the label its own expert's annotated trajectories carry.
+
+        With accurate labels that is its true preference; with Table 4's wrong labels it is the
+        wrong label of the same expert, which is what the posterior can be right about. −1 where
+        no annotated trajectory shares the true preference (never counted as correct).
+        """
+        if self.unlabelled is None:
+            return np.zeros(0, dtype=np.int64)
+        by_expert = {tuple(np.round(w, 12)): int(j) for w, j in zip(self.labelled.preference, self.label_index)}
+        return np.array([by_expert.get(tuple(np.round(w, 12)), -1) for w in self.unlabelled.preference], dtype=np.int64)
 
     def add_agent_episode(self, obs, act, pref: int) -> None:
         self.agent_episodes.append({"obs": torch.as_tensor(np.asarray(obs), dtype=torch.float32),

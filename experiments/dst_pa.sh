@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Every long-run result of Chapter 5 (MOIQ-PA, Algorithm 2) on continuous DST, from the experts of Chapter 4:
+#   100 more demonstrations per expert (for the 1 % regime), then MOIQ-PA in the low-annotation regime with
+#   full-trajectory and 10-step windows, with Table 4's wrong labels, at 1 %, and on imbalanced data sets.
+# Needs data/dst/ (run experiments/dst.sh first, or use the committed files). Writes results/dst_pa/.
+# Resumable: a finished results file is skipped, a killed training resumes from runs/dst_pa/.
+# JOBS=2 runs two trainings side by side (one thread each). Usage: bash experiments/dst_pa.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python}
+JOBS=${JOBS:-2}
+R=results/dst_pa D=data/dst RUNS=runs/dst_pa
+mkdir -p "$R" "$RUNS"
+CLI="$PY -m moirl_lite"
+
+[ -f "$D/demos_100.npz" ] || $CLI collect --experts "$D"/expert_0.pt "$D"/expert_1.pt "$D"/expert_2.pt \
+  --episodes 100 --seed 1 --out "$D/demos_100.npz" --results "$R/demos_100.json"
+
+: > "$RUNS/queue.txt"
+add() {  # name demos extra-flags...
+  local name=$1 demos=$2; shift 2
+  [ -f "$R/$name.json" ] || echo "$CLI train --algo moiq_pa --config configs/dst/moiq_pa.json --demos $demos $* \
+--disentangle 100 --keep-paths --no-sweep --no-progress --run-dir $RUNS/$name --results $R/$name.json" >> "$RUNS/queue.txt"
+}
+for seed in 0 1 2; do  # the must-show runs first: low annotation, accurate and wrong labels
+  add "low_full_seed$seed" "$D/demos.npz" --regime low --seed $seed
+  add "noisy_full_seed$seed" "$D/demos.npz" --regime noisy --seed $seed
+done
+for seed in 0 1 2; do
+  add "low_w10_seed$seed" "$D/demos.npz" --regime low --window 10 --seed $seed
+done
+for seed in 0 1; do
+  add "onepct_full_seed$seed" "$D/demos_100.npz" --regime one-percent --seed $seed
+done
+add "imb_10_5_1_seed0" "$D/demos.npz" --regime imbalanced:10,5,1 --seed 0
+add "imb_1_5_10_seed0" "$D/demos.npz" --regime imbalanced:1,5,10 --seed 0
+xargs -P "$JOBS" -I{} bash -c '{}' < "$RUNS/queue.txt"
+echo "done: $(ls "$R" | wc -l) results files in $R"
