@@ -194,3 +194,38 @@ def test_disentanglement_of_the_experts_and_of_a_preference_blind_policy(demos):
     blind = disentanglement(lambda obs, w: experts[2](obs, PREFS[2]), classifier, ENV_ID, PREFS, episodes=20)
     assert blind["nmi"] == pytest.approx(0.0, abs=1e-9)
     assert blind["ent"] > 0.5
+
+
+def test_apply_regime_names_and_noisy_preferences(demos):
+    assert annotation.apply_regime(demos, "as-is") is demos
+    low = annotation.apply_regime(demos, "low", seed=2)
+    assert low.n_episodes == 30 and int(low.annotated.sum()) == 3
+    noisy = annotation.apply_regime(demos, "noisy", seed=2)
+    assert np.array_equal(noisy.annotated, low.annotated)  # the same trajectories, wrong labels on the annotated
+    np.testing.assert_allclose(noisy.label[noisy.annotated],
+                               [annotation.TABLE4_NOISY_2D[tuple(w)] for w in noisy.preference[noisy.annotated]])
+    imb = annotation.apply_regime(demos, "imbalanced:10,5,1")
+    assert imb.n_episodes == 16 and int(imb.annotated.sum()) == 3
+    assert annotation.label_preferences("noisy", PREFS) == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
+    assert annotation.label_preferences("low", PREFS) == PREFS
+    with pytest.raises(ValueError, match="regime"):
+        annotation.apply_regime(demos, "most")
+    with pytest.raises(ValueError, match="100 were asked"):
+        annotation.apply_regime(demos, "one-percent")  # the 10-per-preference file is too small
+    with pytest.raises(ValueError, match="Table 4"):
+        annotation.label_preferences("noisy", [[0.7, 0.3]])
+
+
+def test_annotator_accuracy_under_wrong_labels(demos):
+    """With Table 4's labels, "correct" means the label the expert's own annotated trajectory carries."""
+    from moirl_lite.agents.posterior import PreferenceAnnotator
+
+    torch.manual_seed(0)
+    noisy = annotation.apply_regime(demos, "noisy", seed=1)
+    wrong = annotation.label_preferences("noisy", PREFS)
+    ann = PreferenceAnnotator(noisy, wrong, window=None, hidden=(64, 64), obs_low=[0, 0], obs_high=[11, 11])
+    np.testing.assert_array_equal(ann.true_index, noisy.preference_index(PREFS, "preference")[~noisy.annotated])
+    g = torch.Generator().manual_seed(0)
+    for _ in range(200):
+        ann.update(g)
+    assert ann.accuracy() == pytest.approx(1.0)
