@@ -166,6 +166,8 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="MOIQ, IQ or BC from demonstrations")
     _add_train_flags(p)
     p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc"], required=True)
+    p.add_argument("--expert-mix", dest="expert_mix", choices=["halves", "pooled"],
+                   help="MOIQ-PA expert batch: Eq. 8's two halves (default) or all demonstrations pooled")
     p.add_argument("--window", type=lambda v: None if v == "full" else int(v),
                    help="MOIQ-PA posterior window in steps, or 'full' (default: full)")
     p.add_argument("--demos", required=True)

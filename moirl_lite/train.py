@@ -71,6 +71,7 @@ class TrainConfig:
     posterior_batch: int = 64  # windows per step, half expert and half agent
     posterior_keep: int = 20  # the agent's most recent episodes kept per preference
     posterior_pretrain: int = 200  # steps on the annotated demonstrations before training starts
+    expert_mix: str = "halves"  # "halves": Eq. 8's ½ρ_LE + ½ρ_e; "pooled": every demonstration weighs the same
     # bookkeeping
     eval_every: int = 5_000
     eval_episodes: int = 5
@@ -79,6 +80,8 @@ class TrainConfig:
     def __post_init__(self):
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}.")
+        if self.expert_mix not in ("halves", "pooled"):
+            raise ValueError(f"expert_mix must be 'halves' or 'pooled', got {self.expert_mix!r}.")
         self.preferences = validate_preferences(self.preferences).tolist()
         self.hidden = tuple(int(h) for h in self.hidden)
 
@@ -204,6 +207,8 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     def expert_rows():  # Eq. 8's two halves: annotated (ρ_LE) and posterior-labelled (ρ_e) rows
         if unlabelled is None:
             return sample_balanced(expert, config.batch_size, n, sampler)
+        if config.expert_mix == "pooled":
+            return sample_balanced(Batch.cat(expert, unlabelled), config.batch_size, n, sampler)
         half = config.batch_size // 2
         return Batch.cat(sample_balanced(expert, half, n, sampler),
                          sample_balanced(unlabelled, config.batch_size - half, n, sampler))
