@@ -109,7 +109,7 @@ def build_agent(config: TrainConfig, obs_space, act_space):
         return SAC(*dims, lr=config.lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
                    learn_alpha=config.learn_alpha, **kw)
     if config.algo in ("moiq", "moiq_pa", "iq"):
-        return MOIQ(*dims, beta=config.beta if config.algo == "moiq" else 0.0, critic_lr=config.critic_lr,
+        return MOIQ(*dims, beta=config.beta if config.algo in ("moiq", "moiq_pa") else 0.0, critic_lr=config.critic_lr,
                     actor_lr=config.actor_lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
                     reg_alpha=config.reg_alpha, loss=config.iq_loss,
                     absorbing=config.absorbing, **kw)

@@ -242,3 +242,15 @@ def test_moiq_pa_needs_one_annotated_demonstration(demos):
     unlabelled = annotation.subsample(demos, 2, 0)
     with pytest.raises(ValueError, match="at least one annotated"):
         train(small("moiq_pa"), unlabelled, progress=False)
+
+
+def test_moiq_pa_keeps_the_consensus_penalty_and_iq_has_none(demos):
+    """MOIQ-PA is MOIQ with a posterior: same β. IQ-Learn is single-objective: no penalty."""
+    from moirl_lite.envs.preference import make_env
+    from moirl_lite.train import build_agent
+
+    env = make_env(ENV_ID)
+    for algo, expected in (("moiq", 3.0), ("moiq_pa", 3.0)):
+        assert build_agent(small(algo, beta=3.0), env.observation_space, env.action_space).beta == expected
+    iq = build_agent(small("iq", beta=3.0, preferences=[PREFS[0]]), env.observation_space, env.action_space)
+    assert iq.beta == 0.0
