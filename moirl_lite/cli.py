@@ -118,10 +118,11 @@ def cmd_train(args) -> dict:
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
-    if args.disentangle:  # Table 1: NMI/ENT of the best network, classified by a net fitted to all demos
+    if args.disentangle:  # Table 1: NMI/ENT of the best network's sampled episodes, classified by a net fitted to all demos
         classifier = train_classifier(all_demos, true_prefs, seed=config.seed)
-        out["disentanglement"] = disentanglement(actor_policy(best_network(result)), classifier, config.env_id,
-                                                 config.preferences, episodes=args.disentangle)
+        torch.manual_seed(config.seed)  # the policy is sampled, as the demonstrations were: 100 different episodes
+        out["disentanglement"] = disentanglement(actor_policy(best_network(result), deterministic=False), classifier,
+                                                 config.env_id, config.preferences, episodes=args.disentangle)
     if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
         Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
         save_actor(best_network(result), args.actor_out, actor_meta(config))

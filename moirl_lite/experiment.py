@@ -185,7 +185,10 @@ def train_classifier(demos: Demonstrations, preferences, window: int | None = No
 def disentanglement(policy, classifier, env_id: str, preferences, episodes: int = 100, window: int | None = None,
                     seed: int = 30_000) -> dict:
     """NMI and ENT (paper Table 1) of ``policy(obs, ω)``: roll out ``episodes`` per preference, classify
-    each trajectory with ``classifier`` and compare the classes with the preferences that made them."""
+    each trajectory with ``classifier`` and compare the classes with the preferences that made them.
+
+    Pass a sampling policy (``actor_policy(actor, deterministic=False)``): on a deterministic world a
+    deterministic policy plays the same episode 100 times."""
     from .agents.posterior import predict_trajectories
     from .demos import collect_demonstrations, concatenate
     from .metrics import average_entropy, confusion_matrix, nmi
