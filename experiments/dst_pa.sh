@@ -26,11 +26,10 @@ for seed in 0 1 2; do  # the must-show runs first: low annotation, accurate and 
   add "low_full_seed$seed" "$D/demos.npz" --regime low --seed $seed
   add "noisy_full_seed$seed" "$D/demos.npz" --regime noisy --seed $seed
 done
-for seed in 0 1 2; do
+for seed in 0 1; do
   add "low_w10_seed$seed" "$D/demos.npz" --regime low --window 10 --seed $seed
 done
 add "onepct_full_seed0" "$D/demos_100.npz" --regime one-percent --seed 0
-add "imb_10_5_1_seed0" "$D/demos.npz" --regime imbalanced:10,5,1 --seed 0
 add "imb_1_5_10_seed0" "$D/demos.npz" --regime imbalanced:1,5,10 --seed 0
 xargs -P "$JOBS" -I{} bash -c '{}' < "$RUNS/queue.txt"
 echo "done: $(ls "$R" | wc -l) results files in $R"
