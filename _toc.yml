@@ -14,3 +14,4 @@ parts:
   - caption: Continuous control
     chapters:
       - file: book/04_moiq_continuous_dst
+      - file: book/05_moiq_pa
