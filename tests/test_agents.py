@@ -135,7 +135,7 @@ def test_absorbing_state_prices_early_termination():
     for p_end in (1 / 20, 1.0):
         g = torch.Generator().manual_seed(7)
 
-        def rows(B, p):
+        def rows(B, p, g=g):
             b = random_batch(B, n=1, seed=int(torch.randint(1000, (1,), generator=g)))
             b.done = (torch.rand(B, generator=g) < p).float()
             return b
