@@ -16,14 +16,14 @@ from .preferences import validate_preference
 TABLE4_NOISY_2D = {(0.9, 0.1): (0.8, 0.2), (0.5, 0.5): (0.4, 0.6), (0.1, 0.9): (0.2, 0.8)}
 
 
-def _key(w) -> tuple:
+def preference_key(w) -> tuple:
     """A preference as a dictionary key (rounded, so 0.1 read from a file equals 0.1 typed)."""
     return tuple(np.round(np.asarray(w, dtype=float), 12))
 
 
 def _groups(demos: Demonstrations) -> dict[tuple, np.ndarray]:
     """Trajectory indices by true preference, in file order."""
-    keys = [_key(w) for w in demos.preference]
+    keys = [preference_key(w) for w in demos.preference]
     out: dict[tuple, list] = {}
     for i, k in enumerate(keys):
         out.setdefault(k, []).append(i)
@@ -70,10 +70,10 @@ def noisy(demos: Demonstrations, mapping: dict | None = None) -> Demonstrations:
     two objectives: [0.9, 0.1] → [0.8, 0.2], [0.5, 0.5] → [0.4, 0.6], [0.1, 0.9] → [0.2, 0.8].
     """
     mapping = TABLE4_NOISY_2D if mapping is None else mapping
-    table = {_key(k): validate_preference(v) for k, v in mapping.items()}
+    table = {preference_key(k): validate_preference(v) for k, v in mapping.items()}
     out = demos.select(np.arange(demos.n_episodes))
     for i in np.flatnonzero(out.annotated):
-        key = _key(out.preference[i])
+        key = preference_key(out.preference[i])
         if key not in table:
             raise ValueError(f"No misspecified label given for preference {list(key)}.")
         out.label[i] = table[key]
@@ -130,8 +130,8 @@ def label_preferences(regime: str, preferences) -> list:
     """The preferences a learner is told under ``regime``: Table 4's wrong ones for ``noisy``, else the true ones."""
     if regime != "noisy":
         return [list(map(float, w)) for w in preferences]
-    table = {_key(k): v for k, v in TABLE4_NOISY_2D.items()}
+    table = {preference_key(k): v for k, v in TABLE4_NOISY_2D.items()}
     try:
-        return [list(table[_key(w)]) for w in np.asarray(preferences, dtype=float)]
+        return [list(table[preference_key(w)]) for w in np.asarray(preferences, dtype=float)]
     except KeyError as err:
         raise ValueError(f"Table 4 gives no misspecified label for preference {list(err.args[0])}.") from None

@@ -18,7 +18,7 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import torch
@@ -114,7 +114,7 @@ def cmd_train(args) -> dict:
     true_prefs = config.preferences
     demos = annotation.apply_regime(all_demos, args.regime, config.seed)
     if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
-        config = TrainConfig(**{**config.to_dict(), "preferences": annotation.label_preferences("noisy", true_prefs)})
+        config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))

@@ -133,8 +133,10 @@ class PreferenceAnnotator:
         """
         if self.unlabelled is None:
             return np.zeros(0, dtype=np.int64)
-        by_expert = {tuple(np.round(w, 12)): int(j) for w, j in zip(self.labelled.preference, self.label_index)}
-        return np.array([by_expert.get(tuple(np.round(w, 12)), -1) for w in self.unlabelled.preference], dtype=np.int64)
+        from ..annotation import preference_key
+
+        by_expert = {preference_key(w): int(j) for w, j in zip(self.labelled.preference, self.label_index)}
+        return np.array([by_expert.get(preference_key(w), -1) for w in self.unlabelled.preference], dtype=np.int64)
 
     def add_agent_episode(self, obs, act, pref: int) -> None:
         self.agent_episodes.append({"obs": torch.as_tensor(np.asarray(obs), dtype=torch.float32),
