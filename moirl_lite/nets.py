@@ -34,8 +34,8 @@ class ObsScaler(nn.Module):
             low, high = -np.ones(dim), np.ones(dim)
         low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
         finite = np.isfinite(low) & np.isfinite(high) & (high > low)
-        center = np.where(finite, (high + low) / 2, 0.0)
-        half = np.where(finite, (high - low) / 2, 1.0)
+        low, high = np.where(finite, low, -1.0), np.where(finite, high, 1.0)  # MuJoCo's boxes are unbounded
+        center, half = (high + low) / 2, (high - low) / 2
         self.register_buffer("center", torch.as_tensor(center, dtype=torch.float32))
         self.register_buffer("halfwidth", torch.as_tensor(half, dtype=torch.float32))
 

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Chapter 6's experts and demonstrations, from scratch, on a CPU:
+#   one SAC expert per preference (configs/mujoco/expert.json: 100k environment steps, 256x256)
+#   -> 10 demonstrations per expert, for each environment named in ENVS.
+# Writes data/mujoco/<env>/ (expert_<i>.pt, demos.npz) and results/mujoco/<env>/ (one JSON per step, with provenance).
+# Resumable: a step whose output exists is skipped, and a killed training resumes from runs/mujoco/.
+# JOBS=2 trains two experts side by side (one thread each); one expert is ~18 min on this machine.
+# Usage: ENVS="halfcheetah hopper walker" bash experiments/mujoco_experts.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python}
+JOBS=${JOBS:-2}
+ENVS=${ENVS:-"halfcheetah hopper walker"}
+CLI="$PY -m moirl_lite"
+declare -A ENV_ID=([halfcheetah]=mo-halfcheetah-v5 [hopper]=mo-hopper-v5 [walker]=moirl_lite/MoWalker-v0
+                   [ant]=moirl_lite/MoAnt-v0 [humanoid]=moirl_lite/MoHumanoid-v0)
+declare -A PREFS=([halfcheetah]="0.9,0.1 0.5,0.5 0.1,0.9" [walker]="0.9,0.1 0.5,0.5 0.1,0.9"
+                  [ant]="0.9,0.1 0.5,0.5 0.1,0.9" [hopper]="0.8,0.1,0.1 0.1,0.8,0.1 0.1,0.1,0.8"
+                  [humanoid]="0.6,0.1,0.1,0.1,0.1 0.1,0.6,0.1,0.1,0.1 0.1,0.1,0.6,0.1,0.1 0.1,0.1,0.1,0.6,0.1 0.1,0.1,0.1,0.1,0.6")
+
+mkdir -p runs/mujoco
+: > runs/mujoco/experts.txt
+for env in $ENVS; do
+  D=data/mujoco/$env R=results/mujoco/$env
+  mkdir -p "$D" "$R"
+  i=0
+  for pref in ${PREFS[$env]}; do
+    [ -f "$D/expert_$i.pt" ] || echo "$CLI train-expert --config configs/mujoco/expert.json --env-id ${ENV_ID[$env]} \
+--preference $pref --seed $i --no-progress --run-dir runs/mujoco/$env/expert_$i --out $D/expert_$i.pt \
+--results $R/expert_$i.json" >> runs/mujoco/experts.txt
+    i=$((i + 1))
+  done
+done
+xargs -P "$JOBS" -I{} bash -c '{}' < runs/mujoco/experts.txt
+
+for env in $ENVS; do
+  D=data/mujoco/$env R=results/mujoco/$env
+  [ -f "$D/demos.npz" ] || $CLI collect --experts $(ls "$D"/expert_*.pt | sort) --episodes 10 --seed 0 \
+    --out "$D/demos.npz" --results "$R/demos.json"
+done
