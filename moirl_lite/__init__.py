@@ -5,15 +5,24 @@ equation it implements and the chapter that teaches it.
 """
 
 from .config import budget, fast_mode, seed_everything
-from .preferences import simplex_grid, transfer_sweep, validate_preference, validate_preferences
+from .preferences import (
+    projection_sweep,
+    simplex_grid,
+    sweep_for,
+    transfer_sweep,
+    validate_preference,
+    validate_preferences,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "budget",
     "fast_mode",
+    "projection_sweep",
     "seed_everything",
     "simplex_grid",
+    "sweep_for",
     "transfer_sweep",
     "validate_preference",
     "validate_preferences",

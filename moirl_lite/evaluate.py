@@ -6,6 +6,7 @@ Taught in Chapter 4. A policy is anything with ``act(obs, ω) -> action``: a tra
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -76,6 +77,31 @@ def rollout(policy: Policy, env_id: str, preference, episodes: int = 10, seed: i
             paths.append(np.array(path))
     env.close()
     return Rollouts(w, np.array(returns), np.array(lengths), paths)
+
+
+def record_frames(policy: Policy, env_id: str, preference, steps: int = 200, every: int = 4, seed: int = 0,
+                  size: tuple[int, int] = (320, 240)) -> tuple[np.ndarray, np.ndarray]:
+    """Frames of one episode of ``policy`` under ω, for a GIF or a strip (Chapter 6's gaits).
+
+    Renders every ``every``-th of the first ``steps`` steps off-screen (``rgb_array``; set
+    ``MUJOCO_GL=egl`` on a machine without a display). Returns ``(frames, vector_return)`` with
+    frames shaped ``(n, height, width, 3)`` and the vector return of the steps taken.
+    """
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # headless: gymnasium would try GLFW first and fail without a display
+    width, height = size
+    env = PreferenceEnv(make_env(env_id, render_mode="rgb_array", width=width, height=height), preference)
+    obs, _ = env.reset(seed=seed)
+    frames, total = [env.render()], np.zeros(env.reward_dim)
+    for t in range(1, steps + 1):
+        obs, _, terminated, truncated, info = env.step(policy(obs, env.preference))
+        total += info["vector_reward"]
+        if t % every == 0:
+            frames.append(env.render())
+        if terminated or truncated:
+            break
+    env.close()
+    return np.stack(frames), total
 
 
 def evaluate(policy: Policy, env_id: str, preferences, episodes: int = 10, seed: int = 10_000,

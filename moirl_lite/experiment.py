@@ -13,11 +13,20 @@ from .demos import Demonstrations, collect_demonstrations
 from .envs.preference import make_env
 from .evaluate import actor_policy, evaluate, normalized_scores, random_policy, summarize, transfer
 from .nets import save_actor
-from .preferences import transfer_sweep
+from .preferences import sweep_for
 from .train import TrainConfig, TrainResult, train
 
 #: Reference points for the hypervolume of each environment's transfer sweep (below every return).
-HV_REFERENCE = {"moirl_lite/ContinuousDST-v0": [0.0, -25.0]}
+# Hypervolume reference points: no progress and the largest control cost a 1 000-step episode can pay
+# (−‖a‖² ≥ −act_dim per step; plus the healthy +1 per step where the task adds it, which a policy
+# that falls at once loses). DST's: no treasure and 25 steps (Chapter 4).
+HV_REFERENCE = {
+    "moirl_lite/ContinuousDST-v0": [0.0, -25.0],
+    "mo-halfcheetah-v5": [0.0, -6000.0],
+    "moirl_lite/MoWalker-v0": [0.0, -6000.0],
+    "moirl_lite/MoAnt-v0": [0.0, -8000.0],
+    "mo-hopper-v5": [0.0, 0.0, -3000.0],
+}
 
 
 def actor_meta(config: TrainConfig, env_id: str | None = None) -> dict:
@@ -92,8 +101,10 @@ def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episode
 
 
 def sweep_policy(actor, env_id: str, episodes: int = 5) -> dict:
-    """The paper's transfer sweep ω = [1 − 0.05i, 0.05i], i = 1..19, with HV and EUM (Tables 3, 6)."""
-    out = transfer(actor_policy(actor), env_id, transfer_sweep(), HV_REFERENCE[env_id], episodes)
+    """The paper's transfer sweep with HV and EUM (Tables 3, 6): ω = [1 − 0.05i, 0.05i], i = 1..19, for
+    two objectives, Figure 10's three simplex edges for three (:func:`~moirl_lite.preferences.sweep_for`)."""
+    ref = HV_REFERENCE[env_id]
+    out = transfer(actor_policy(actor), env_id, sweep_for(len(ref)), ref, episodes)
     return {k: (v.tolist() if isinstance(v, np.ndarray) else float(v)) for k, v in out.items()}
 
 

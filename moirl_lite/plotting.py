@@ -6,6 +6,7 @@ Used from Chapter 1 on.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -164,3 +165,29 @@ def draw_continuous_dst(paths=(), labels: Sequence[str] | None = None, ax=None, 
     if any(label is not None for label in labels):
         ax.legend(loc="upper right", framealpha=0.9)
     return ax
+
+
+def save_gif(frames, path, fps: int = 15) -> None:
+    """Write ``frames`` (n, h, w, 3) uint8 as a looping GIF (imageio, installed with MO-Gymnasium's MuJoCo extra)."""
+    import imageio.v2 as imageio
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimsave(path, list(np.asarray(frames, dtype=np.uint8)), duration=1 / fps, loop=0)
+
+
+def frame_strip(rows: dict, n: int = 6, ax_width: float = 1.6):
+    """A grid of frames, one row per label: ``{"ω = [0.9, 0.1]": frames, ...}``, ``n`` frames
+    evenly spaced through each episode (a printable stand-in for a GIF). Returns the figure."""
+    fig, axes = plt.subplots(len(rows), n, figsize=(ax_width * n, ax_width * 0.75 * len(rows) + 0.3),
+                             squeeze=False)
+    for r, (label, frames) in enumerate(rows.items()):
+        picks = np.linspace(0, len(frames) - 1, n).round().astype(int)
+        for c, k in enumerate(picks):
+            ax = axes[r, c]
+            ax.imshow(frames[k])
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if c == 0:
+                ax.set_ylabel(label, fontsize=8)
+    fig.tight_layout()
+    return fig

@@ -71,3 +71,26 @@ def transfer_sweep(step: float = 0.05, interior_only: bool = True) -> np.ndarray
         raise ValueError(f"step={step} does not divide 1.")
     idx = np.arange(1, n) if interior_only else np.arange(0, n + 1)
     return np.stack([1.0 - step * idx, step * idx], axis=1)
+
+
+def projection_sweep(step: float = 0.1) -> np.ndarray:
+    """The paper's three-objective sweep of Figure 10 (Mo-Hopper): three edges of the simplex, each
+    moving 0.1-steps of weight from one objective to another while the third stays at 0.1.
+
+    ``[0.8 − 0.1i, 0.1 + 0.1i, 0.1]``, ``[0.1, 0.8 − 0.1i, 0.1 + 0.1i]`` and
+    ``[0.8 − 0.1i, 0.1, 0.1 + 0.1i]`` for i = 1..7: 21 preferences, shaped ``(21, 3)``.
+    """
+    i = np.arange(1, round(0.7 / step) + 1)[:, None] * step
+    hi, lo, rest = 0.8 - i, 0.1 + i, np.full_like(i, 0.1)
+    return np.round(np.concatenate([np.hstack([hi, lo, rest]), np.hstack([rest, hi, lo]),
+                                    np.hstack([hi, rest, lo])]), 10)
+
+
+def sweep_for(dim: int) -> np.ndarray:
+    """The transfer sweep the paper uses for ``dim`` objectives: :func:`transfer_sweep` for two,
+    :func:`projection_sweep` for three (Tables 3 and 6)."""
+    if dim == 2:
+        return transfer_sweep()
+    if dim == 3:
+        return projection_sweep()
+    raise ValueError(f"The paper defines no transfer sweep for {dim} objectives.")

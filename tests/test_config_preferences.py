@@ -4,7 +4,9 @@ import pytest
 from moirl_lite import (
     budget,
     fast_mode,
+    projection_sweep,
     simplex_grid,
+    sweep_for,
     transfer_sweep,
     validate_preference,
     validate_preferences,
@@ -73,3 +75,17 @@ def test_transfer_sweep_is_the_papers():
     np.testing.assert_allclose(W[-1], [0.05, 0.95])
     np.testing.assert_allclose(W.sum(axis=1), 1.0)
     assert transfer_sweep(interior_only=False).shape == (21, 2)
+
+
+def test_projection_sweep_is_figure_10s():
+    W = projection_sweep()
+    assert W.shape == (21, 3)
+    np.testing.assert_allclose(W.sum(axis=1), 1.0)
+    np.testing.assert_allclose(W[0], [0.7, 0.2, 0.1])  # i = 1 of the first edge
+    np.testing.assert_allclose(W[6], [0.1, 0.8, 0.1])  # i = 7: all weight moved to objective 1
+    np.testing.assert_allclose(W[13], [0.1, 0.1, 0.8])
+    np.testing.assert_allclose(W[20], [0.1, 0.1, 0.8])
+    assert np.all(np.isclose(W, 0.1).sum(axis=1) >= 1)  # one objective always stays at 0.1
+    assert sweep_for(2).shape == (19, 2) and sweep_for(3).shape == (21, 3)
+    with pytest.raises(ValueError):
+        sweep_for(5)

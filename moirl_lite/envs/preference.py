@@ -22,8 +22,10 @@ def make_env(env_id: str, **kwargs) -> gym.Env:
     import mo_gymnasium  # noqa: F401  (registers the MO environments)
 
     from .continuous_dst import register_envs
+    from .mujoco import register_envs as register_mujoco_envs
 
     register_envs()
+    register_mujoco_envs()
     kwargs.setdefault("disable_env_checker", True)
     return gym.make(env_id, **kwargs)
 

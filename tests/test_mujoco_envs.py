@@ -1,0 +1,167 @@
+"""The paper's MuJoCo tasks (Appendix A.2): reward vectors against their documented formulas,
+computed from the simulator's own state on recorded steps, healthy reward and termination."""
+
+import numpy as np
+import pytest
+
+from moirl_lite.envs import LOCOMOTION, MO_ANT, MO_HUMANOID, MO_WALKER, PreferenceEnv, make_env
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+def _actions(env, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(env.action_space.low, env.action_space.high, size=(n, env.action_space.shape[0]))
+
+
+def _recorded_steps(env_id, position, n=60, seed=0):
+    """(vector reward, action, Δposition/dt, healthy after the step, terminated) for ``n`` random steps."""
+    env = make_env(env_id)
+    env.reset(seed=seed)
+    u = env.unwrapped
+    rows = []
+    for a in _actions(env, n, seed):
+        before = position(u).copy()
+        _, r, terminated, truncated, _ = env.step(a)
+        velocity = (position(u) - before) / u.dt
+        rows.append((np.asarray(r, dtype=float), a, velocity, float(getattr(u, "is_healthy", 0.0)), terminated))
+        if terminated or truncated:
+            break
+    env.close()
+    return rows
+
+
+@pytest.mark.parametrize("name, obs_dim, act_dim, reward_dim", [
+    ("halfcheetah", 17, 6, 2), ("walker", 17, 6, 2), ("ant", 27, 8, 2), ("hopper", 11, 3, 3), ("humanoid", 348, 17, 5)])
+def test_spaces_and_time_limit(name, obs_dim, act_dim, reward_dim):
+    env_id, objectives, preferences = LOCOMOTION[name]
+    env = make_env(env_id)
+    assert env.observation_space.shape == (obs_dim,)
+    assert env.action_space.shape == (act_dim,)
+    assert env.unwrapped.reward_space.shape == (reward_dim,) == (len(objectives),)
+    assert env.spec.max_episode_steps == 1000
+    assert np.allclose(np.sum(preferences, axis=1), 1) and np.shape(preferences)[1] == reward_dim
+    env.close()
+
+
+def test_halfcheetah_is_velocity_and_unweighted_control_cost():
+    for r, a, v, _, terminated in _recorded_steps("mo-halfcheetah-v5", lambda u: u.data.qpos[:1]):
+        assert np.allclose(r, [v[0], -np.sum(a**2)], atol=1e-4)
+        assert not terminated  # HalfCheetah never falls
+
+
+def test_walker_adds_the_healthy_reward_to_both_objectives():
+    rows = _recorded_steps(MO_WALKER, lambda u: u.data.qpos[:1], n=300)
+    for r, a, v, healthy, _ in rows:
+        assert np.allclose(r, np.array([v[0], -np.sum(a**2)]) + healthy, atol=1e-4)
+    assert rows[-1][4] and rows[-1][3] == 0.0  # random actions fall within 300 steps: no healthy reward then
+
+
+def test_walker_equals_mo_gymnasiums_walker():
+    ours, theirs = make_env(MO_WALKER), make_env("mo-walker2d-v5")
+    ours.reset(seed=3)
+    theirs.reset(seed=3)
+    for a in _actions(ours, 50, 3):
+        o1, r1, t1, *_ = ours.step(a)
+        o2, r2, t2, *_ = theirs.step(a)
+        assert np.allclose(o1, o2) and np.allclose(r1, r2, atol=1e-5) and t1 == t2
+        if t1:
+            break
+
+
+def test_ant_has_two_objectives_no_contact_cost_and_27_dim_observation():
+    for r, a, v, healthy, _ in _recorded_steps(MO_ANT, lambda u: u.data.body("torso").xpos[:1]):
+        assert np.allclose(r, np.array([v[0], -np.sum(a**2)]) + healthy, atol=1e-4)
+
+
+def test_hopper_objectives_are_velocity_height_control_plus_healthy():
+    env = make_env("mo-hopper-v5")
+    env.reset(seed=0)
+    u = env.unwrapped
+    z0 = u.init_qpos[1]
+    for a in _actions(env, 100):
+        x = u.data.qpos[0]
+        _, r, terminated, *_ = env.step(a)
+        healthy = float(u.is_healthy)
+        expected = np.array([(u.data.qpos[0] - x) / u.dt, 10 * (u.data.qpos[1] - z0), -np.sum(a**2)]) + healthy
+        assert np.allclose(r, expected, atol=1e-4)
+        if terminated:
+            assert healthy == 0.0
+            break
+
+
+def test_humanoid_five_objectives_with_elbow_angles():
+    def mass_centre(u):
+        mass = u.model.body_mass[:, None]
+        return (mass * u.data.xipos).sum(0)[:2] / mass.sum()
+
+    env = make_env(MO_HUMANOID)
+    env.reset(seed=0)
+    u = env.unwrapped
+    for a in _actions(env, 30):
+        before = mass_centre(u).copy()
+        _, r, terminated, *_ = env.step(a)
+        v = (mass_centre(u) - before) / u.dt
+        left, right = u.data.joint("left_elbow").qpos[0], u.data.joint("right_elbow").qpos[0]
+        expected = np.array([v[0], v[1], left, right, -np.sum(a**2)]) + float(u.is_healthy)
+        assert np.allclose(r, expected, atol=1e-4)
+        if terminated:
+            break
+    assert u._healthy_reward == 1.0  # the paper's +1, not gymnasium's 5
+
+
+@pytest.mark.parametrize("env_id", [MO_WALKER, MO_ANT, MO_HUMANOID, "mo-hopper-v5"])
+def test_falling_terminates_and_pays_no_healthy_reward(env_id):
+    env = make_env(env_id)
+    env.reset(seed=0)
+    u = env.unwrapped
+    still = np.zeros(env.action_space.shape)  # a zero action costs nothing: the control objective is the healthy term
+    _, r, terminated, *_ = env.step(still)
+    assert not terminated and r[-1] == pytest.approx(1.0)
+    qpos = u.data.qpos.copy()
+    height, unhealthy = {MO_WALKER: (1, 0.3), "mo-hopper-v5": (1, 0.3), MO_HUMANOID: (2, 0.5), MO_ANT: (2, 1.5)}[env_id]
+    qpos[height] = unhealthy  # torso outside its healthy height range (the Ant's also ends when it jumps above 1)
+    u.set_state(qpos, u.data.qvel.copy())
+    _, r, terminated, truncated, info = env.step(still)
+    assert terminated and not truncated
+    assert info["reward_survive"] == 0.0 and r[-1] == pytest.approx(0.0)
+
+
+def test_preference_env_scalarizes_locomotion_rewards():
+    env = PreferenceEnv(make_env("mo-hopper-v5"), [0.8, 0.1, 0.1])
+    env.reset(seed=0)
+    _, scalar, *_, info = env.step(np.zeros(3))
+    assert scalar == pytest.approx(float(np.dot([0.8, 0.1, 0.1], info["vector_reward"])))
+    with pytest.raises(ValueError):
+        env.reset(options={"preference": [0.5, 0.5]})  # Hopper has three objectives
+
+
+def test_record_frames_and_gif_round_trip(tmp_path):
+    import imageio.v2 as imageio
+
+    from moirl_lite.evaluate import random_policy, record_frames
+    from moirl_lite.plotting import frame_strip, save_gif
+
+    env = make_env("mo-halfcheetah-v5")
+    frames, total = record_frames(random_policy(env.action_space), "mo-halfcheetah-v5", [0.9, 0.1],
+                                  steps=8, every=4, size=(64, 48))
+    assert frames.shape == (3, 48, 64, 3) and frames.dtype == np.uint8 and frames.std() > 0  # a picture, not blank
+    assert total.shape == (2,) and total[1] < 0  # 8 random steps pay control cost
+    save_gif(frames, tmp_path / "gait.gif")
+    back = imageio.mimread(tmp_path / "gait.gif")
+    assert len(back) == 3 and back[0].shape[:2] == (48, 64)
+    fig = frame_strip({"ω = [0.9, 0.1]": frames, "again": frames}, n=3)
+    assert len(fig.axes) == 6
+
+
+def test_every_locomotion_task_with_a_sweep_has_a_dominated_hv_reference():
+    from moirl_lite.experiment import HV_REFERENCE
+    from moirl_lite.preferences import sweep_for
+
+    for name in ("halfcheetah", "walker", "ant", "hopper"):
+        env_id, objectives, _ = LOCOMOTION[name]
+        ref = HV_REFERENCE[env_id]
+        assert len(ref) == len(objectives) and sweep_for(len(ref)).shape[1] == len(ref)
+        # a 1 000-step episode can pay at most act_dim of control cost per step
+        act_dim = make_env(env_id).action_space.shape[0]
+        assert ref[-1] <= -act_dim * 1000 + 1e-9
