@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Chapter 6's experts and demonstrations, from scratch, on a CPU:
 #   one SAC expert per preference (configs/mujoco/expert.json: 100k environment steps, 256x256)
-#   -> 10 demonstrations per expert, for each environment named in ENVS.
+#   -> 10 demonstrations per expert (its mean action), for each environment named in ENVS.
 # Writes data/mujoco/<env>/ (expert_<i>.pt, demos.npz) and results/mujoco/<env>/ (one JSON per step, with provenance).
 # Resumable: a step whose output exists is skipped, and a killed training resumes from runs/mujoco/.
 # JOBS=2 trains two experts side by side (one thread each); one expert is ~18 min on this machine.
@@ -35,6 +35,6 @@ xargs -P "$JOBS" -I{} bash -c '{}' < runs/mujoco/experts.txt
 
 for env in $ENVS; do
   D=data/mujoco/$env R=results/mujoco/$env
-  [ -f "$D/demos.npz" ] || $CLI collect --experts $(ls "$D"/expert_*.pt | sort) --episodes 10 --seed 0 \
+  [ -f "$D/demos.npz" ] || $CLI collect --experts $(ls "$D"/expert_*.pt | sort) --episodes 10 --seed 0 --deterministic \
     --out "$D/demos.npz" --results "$R/demos.json"
 done
