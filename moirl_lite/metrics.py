@@ -197,3 +197,26 @@ def average_entropy(true, predicted, n_classes: int | None = None) -> float:
     given_pref = _row_entropy(C[C.sum(1) > 0])
     given_class = _row_entropy(C.T[C.sum(0) > 0])
     return float((given_pref.mean() + given_class.mean()) / 2)
+
+
+def iqm(scores) -> float:
+    """Interquartile mean: the mean of the middle 50 % of all scores (runs × tasks flattened), the
+    aggregate of the paper's Appendix A.3 (Agarwal et al. 2021, rliable's ``aggregate_iqm``). Chapter 6."""
+    x = np.sort(np.asarray(scores, dtype=float).ravel())
+    if x.size == 0:
+        raise ValueError("iqm() of no scores.")
+    cut = int(np.floor(0.25 * x.size))  # scipy's trim_mean(x, 0.25): drop this many from each end
+    return float(x[cut: x.size - cut].mean())
+
+
+def iqm_interval(scores, reps: int = 2000, confidence: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """A stratified-bootstrap confidence interval of :func:`iqm` over runs (rows of ``scores``, shaped
+    runs × tasks), with rliable's ``get_interval_estimates``. Chapter 6."""
+    from rliable import library, metrics as rly_metrics
+
+    scores = np.atleast_2d(np.asarray(scores, dtype=float))
+    np.random.seed(seed)  # rliable draws from NumPy's global generator
+    _, ci = library.get_interval_estimates({"x": scores}, lambda s: np.array([rly_metrics.aggregate_iqm(s)]),
+                                           reps=reps, confidence_interval_size=confidence)
+    lo, hi = ci["x"][:, 0]
+    return float(lo), float(hi)

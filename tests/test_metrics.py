@@ -90,3 +90,21 @@ def test_normalized_return():
     np.testing.assert_allclose(normalized_return([1.0, 9.0], [1.0, 1.0], [9.0, 9.0]), [0.0, 1.0])
     with pytest.raises(ValueError, match="coincide"):
         normalized_return(1.0, 2.0, 2.0)
+
+
+def test_iqm_known_answers_and_rliable():
+    from rliable import metrics as rly
+
+    from moirl_lite.metrics import iqm, iqm_interval
+
+    assert iqm(np.arange(1, 9)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
+    assert iqm([[0.0, 100.0], [1.0, 2.0]]) == pytest.approx(1.5)  # the outliers 0 and 100 are cut
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        x = rng.normal(size=(int(rng.integers(2, 7)), int(rng.integers(1, 5))))
+        assert iqm(x) == pytest.approx(float(rly.aggregate_iqm(x)))
+    x = rng.uniform(size=(5, 3))
+    lo, hi = iqm_interval(x, reps=500)
+    assert lo <= iqm(x) <= hi and hi - lo > 0
+    with pytest.raises(ValueError):
+        iqm([])
