@@ -212,7 +212,8 @@ def iqm(scores) -> float:
 def iqm_interval(scores, reps: int = 2000, confidence: float = 0.95, seed: int = 0) -> tuple[float, float]:
     """A stratified-bootstrap confidence interval of :func:`iqm` over runs (rows of ``scores``, shaped
     runs × tasks), with rliable's ``get_interval_estimates``. Chapter 6."""
-    from rliable import library, metrics as rly_metrics
+    from rliable import library
+    from rliable import metrics as rly_metrics
 
     scores = np.atleast_2d(np.asarray(scores, dtype=float))
     np.random.seed(seed)  # rliable draws from NumPy's global generator
