@@ -209,3 +209,44 @@ def check_trajectory_windows(fn: Callable, n_trials: int = 200, seed: int = 0) -
         assert got.shape == expected.shape and np.array_equal(got, expected), (
             f"Trial {trial}: lengths {lengths.tolist()}, window {window}: expected\n{expected}\ngot\n{got}")
     return _report("trajectory windows", n_trials)
+
+
+def check_walker_reward(fn: Callable, n_steps: int = 200, seed: int = 0) -> int:
+    """Exercise 6.1: ``fn(x_velocity, action, healthy)`` returns Mo-Walker's vector reward (Appendix A.2).
+
+    Compared with the reward the registered ``moirl_lite/MoWalker-v0`` returns on ``n_steps`` recorded
+    steps of random actions (episodes restart when the walker falls, so unhealthy steps are included).
+    """
+    from .envs import MO_WALKER, make_env
+
+    env = make_env(MO_WALKER)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    falls = 0
+    for t in range(n_steps):
+        a = rng.uniform(-1, 1, size=env.action_space.shape)
+        _, r, terminated, truncated, info = env.step(a)
+        got = np.asarray(fn(float(info["x_velocity"]), a.copy(), bool(env.unwrapped.is_healthy)), dtype=float)
+        assert got.shape == (2,) and np.allclose(got, r, atol=1e-4), (
+            f"Step {t} ({'healthy' if info['reward_survive'] else 'fallen'}): x_velocity {info['x_velocity']:.3f}, "
+            f"action {np.round(a, 3).tolist()}: expected {np.round(r, 4).tolist()}, got {np.round(got, 4).tolist()}")
+        if terminated or truncated:
+            falls += 1
+            env.reset(seed=seed + t)
+    env.close()
+    assert falls > 0, "the check should have seen a fall"
+    return _report("Mo-Walker reward", n_steps)
+
+
+def check_iqm(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
+    """Exercise 6.2: ``fn(scores)`` returns the interquartile mean of a runs × tasks array (Appendix A.3)."""
+    from .metrics import iqm
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        scores = rng.normal(size=(int(rng.integers(1, 8)), int(rng.integers(1, 6))))
+        if trial % 4 == 0:
+            scores[rng.integers(scores.shape[0]), rng.integers(scores.shape[1])] = 1e3  # an outlier
+        expected, got = iqm(scores), float(fn(scores.copy()))
+        assert np.isclose(got, expected), f"Trial {trial}: scores shaped {scores.shape}: expected {expected:.6f}, got {got:.6f}"
+    return _report("interquartile mean", n_trials)

@@ -134,3 +134,22 @@ def test_consensus_check_rejects_a_squared_norm_and_a_sum_over_rows():
     for wrong in (squared, summed):
         with pytest.raises(AssertionError):
             exercises.check_consensus_penalty(wrong)
+
+
+def test_walker_check_rejects_gymnasiums_weighted_cost_and_a_single_healthy_bonus():
+    def weighted(vx, a, healthy):  # gymnasium's 1e-3 weight kept
+        return np.array([vx, -1e-3 * np.sum(a**2)]) + healthy
+
+    def velocity_only(vx, a, healthy):  # healthy added to the velocity objective only
+        return np.array([vx + healthy, -np.sum(a**2)])
+
+    for wrong in (weighted, velocity_only):
+        with pytest.raises(AssertionError):
+            exercises.check_walker_reward(wrong)
+
+
+def test_iqm_check_rejects_the_median_and_the_plain_mean():
+    with pytest.raises(AssertionError):
+        exercises.check_iqm(np.median)
+    with pytest.raises(AssertionError):
+        exercises.check_iqm(np.mean)
