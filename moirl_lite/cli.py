@@ -10,6 +10,7 @@ results are in ``results/README.md``.
   python -m moirl_lite collect --experts data/dst/expert_*.pt --episodes 10 --out data/dst/demos.npz
   python -m moirl_lite train --algo moiq --demos data/dst/demos.npz --seed 0 --results results/dst/moiq_s0.json
   python -m moirl_lite evaluate --actor runs/moiq_s0/actor.pt --demos data/dst/demos.npz --results r.json
+  python -m moirl_lite render --actor data/mujoco/halfcheetah/moiq_beta5_seed0.pt --out gait.gif
 """
 
 from __future__ import annotations
@@ -145,6 +146,22 @@ def cmd_sweep(args) -> dict:
             "results": {"sweep": sweep_policy(actor, meta["env_id"], args.episodes)}}
 
 
+def cmd_render(args) -> dict:
+    from .evaluate import record_frames
+    from .plotting import save_gif
+
+    actor, meta = load_actor(args.actor)
+    out, returns = Path(args.out), {}
+    for j, w in enumerate(_preferences(args.preferences) if args.preferences else meta["preferences"]):
+        frames, total = record_frames(actor_policy(actor), meta["env_id"], w, args.steps, args.every, args.seed)
+        path = out.with_name(f"{out.stem}_{j}{out.suffix}")
+        save_gif(frames, path)
+        returns[str(path)] = {"preference": w, "vector_return": total.tolist(), "frames": len(frames)}
+        print(f"wrote {path} ({len(frames)} frames)")
+    return {"config": {"actor": args.actor, "steps": args.steps, "every": args.every, "seed": args.seed},
+            "results": returns}
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m moirl_lite", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -193,6 +210,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--actor", required=True)
     p.add_argument("--episodes", type=int, default=1)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("render", help="GIFs of a saved actor's gait, one per preference (MuJoCo; MUJOCO_GL=egl)")
+    p.add_argument("--actor", required=True)
+    p.add_argument("--preferences", help="default: the actor's training preferences")
+    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--every", type=int, default=4, help="keep every k-th frame")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="e.g. gait.gif -> gait_0.gif, gait_1.gif, ...")
+    p.set_defaults(func=cmd_render)
 
     for p in sub.choices.values():
         p.add_argument("--results", help="results file (JSON) to write")

@@ -90,3 +90,25 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     assert np.asarray(res["disentanglement"]["confusion"]).sum() == 3 * 3
     with pytest.raises(ValueError, match="regime"):
         main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "lots"])
+
+
+def test_mujoco_pipeline_three_objectives_and_render(tmp_path):
+    """Hopper end to end: expert, deterministic demos, MOIQ with Figure 10's sweep, GIFs of the best actor."""
+    prefs = ["0.8,0.1,0.1", "0.1,0.1,0.8"]
+    e = [tmp_path / f"e{i}.pt" for i in range(2)]
+    for i, w in enumerate(prefs):
+        main(["train-expert", "--env-id", "mo-hopper-v5", "--preference", w, "--seed", str(i), *TINY, "--out", str(e[i])])
+    main(["collect", "--experts", *map(str, e), "--episodes", "2", "--deterministic", "--out", str(tmp_path / "d.npz")])
+    demos = Demonstrations.load(tmp_path / "d.npz", env_id="mo-hopper-v5")
+    assert demos.n_episodes == 4 and demos.reward.shape[1] == 3
+    main(["train", "--algo", "moiq", "--env-id", "mo-hopper-v5", "--iq-loss", "v0", "--absorbing",
+          "--preferences", ";".join(prefs), "--demos", str(tmp_path / "d.npz"), *TINY,
+          "--actor-out", str(tmp_path / "best.pt"), "--results", str(tmp_path / "m.json")])
+    out = read_results(tmp_path / "m.json")["results"]
+    assert len(out["sweep"]["points"]) == 21 and len(out["sweep"]["points"][0]) == 3  # Figure 10's 3-D sweep
+    assert out["sweep"]["hv"] >= 0
+    main(["render", "--actor", str(tmp_path / "best.pt"), "--steps", "8", "--every", "4",
+          "--out", str(tmp_path / "gait.gif"), "--results", str(tmp_path / "r.json")])
+    rendered = read_results(tmp_path / "r.json")["results"]
+    assert sorted(p.rsplit("/", 1)[-1] for p in rendered) == ["gait_0.gif", "gait_1.gif"]
+    assert all((tmp_path / f"gait_{j}.gif").stat().st_size > 0 for j in range(2))
