@@ -165,3 +165,15 @@ def test_every_locomotion_task_with_a_sweep_has_a_dominated_hv_reference():
         # a 1 000-step episode can pay at most act_dim of control cost per step
         act_dim = make_env(env_id).action_space.shape[0]
         assert ref[-1] <= -act_dim * 1000 + 1e-9
+
+
+def test_mujoco_warnings_become_python_warnings_except_gymnasiums_deprecated_attribute():
+    import warnings
+
+    from moirl_lite.envs.mujoco import _mujoco_warning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _mujoco_warning("compiler attribute 'settotalmass' is deprecated")
+        _mujoco_warning("Nan, Inf or huge value in QACC at DOF 0. The simulation is unstable.")
+    assert len(caught) == 1 and "QACC" in str(caught[0].message)

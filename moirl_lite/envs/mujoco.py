@@ -29,7 +29,10 @@ Choices where Appendix A.2 is silent or does not match v5 (tested in ``tests/tes
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 from gymnasium.envs.mujoco.humanoid_v5 import HumanoidEnv
@@ -103,8 +106,17 @@ class MoHumanoid(HumanoidEnv):
         return obs, (vector + info["reward_survive"]).astype(np.float32), terminated, truncated, info
 
 
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings as Python warnings, minus one that gymnasium's own HalfCheetah model triggers."""
+    if "settotalmass" in message:  # MuJoCo 4 deprecates an attribute of gymnasium's half_cheetah.xml; harmless
+        return
+    warnings.warn(f"MuJoCo: {message.strip()}", RuntimeWarning, stacklevel=2)
+
+
 def register_envs() -> None:
-    """Register Mo-Walker, Mo-Ant and Mo-Humanoid with gymnasium (idempotent)."""
+    """Register Mo-Walker, Mo-Ant and Mo-Humanoid with gymnasium (idempotent), and route MuJoCo's
+    warnings through Python's ``warnings`` instead of raw stderr (where notebooks would show them)."""
+    mujoco.set_mju_user_warning(_mujoco_warning)
     for env_id, cls in ((MO_WALKER, MoWalker), (MO_ANT, MoAnt), (MO_HUMANOID, MoHumanoid)):
         if env_id not in gym.registry:
             gym.register(env_id, entry_point=cls, max_episode_steps=TIME_LIMIT)
