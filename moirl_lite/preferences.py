@@ -73,14 +73,14 @@ def transfer_sweep(step: float = 0.05, interior_only: bool = True) -> np.ndarray
     return np.stack([1.0 - step * idx, step * idx], axis=1)
 
 
-def projection_sweep(step: float = 0.1) -> np.ndarray:
+def projection_sweep() -> np.ndarray:
     """The paper's three-objective sweep of Figure 10 (Mo-Hopper): three edges of the simplex, each
     moving 0.1-steps of weight from one objective to another while the third stays at 0.1.
 
     ``[0.8 − 0.1i, 0.1 + 0.1i, 0.1]``, ``[0.1, 0.8 − 0.1i, 0.1 + 0.1i]`` and
     ``[0.8 − 0.1i, 0.1, 0.1 + 0.1i]`` for i = 1..7: 21 preferences, shaped ``(21, 3)``.
     """
-    i = np.arange(1, round(0.7 / step) + 1)[:, None] * step
+    i = np.arange(1, 8)[:, None] * 0.1
     hi, lo, rest = 0.8 - i, 0.1 + i, np.full_like(i, 0.1)
     return np.round(np.concatenate([np.hstack([hi, lo, rest]), np.hstack([rest, hi, lo]),
                                     np.hstack([hi, rest, lo])]), 10)
