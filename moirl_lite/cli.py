@@ -84,11 +84,16 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
 def cmd_train_expert(args) -> dict:
     config = _config(args, algo="sac", preferences=_preferences(args.preference),
                      random_start=not args.fixed_start)
-    result = train(config, run_dir=args.run_dir, progress=not args.no_progress)
+    score = (lambda row: row["scalar_return"][0]) if args.keep_best else None
+    result = train(config, run_dir=args.run_dir, progress=not args.no_progress, score=score)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    save_trained_actor(result, args.out)
-    return {"config": config, "results": {"history": result.history, "actor": args.out,
-                                          "train_wall_time_s": result.wall_time}}
+    if args.keep_best:  # the network of the best periodic evaluation, not the last one
+        save_actor(best_network(result), args.out, actor_meta(config))
+    else:
+        save_trained_actor(result, args.out)
+    return {"config": {**config.to_dict(), "keep_best": args.keep_best},
+            "results": {"history": result.history, "actor": args.out, "best_step": result.best_step,
+                        "train_wall_time_s": result.wall_time}}
 
 
 def cmd_collect(args) -> dict:
@@ -170,6 +175,8 @@ def parser() -> argparse.ArgumentParser:
     _add_train_flags(p)
     p.add_argument("--preference", required=True, help="e.g. 0.9,0.1")
     p.add_argument("--fixed-start", action="store_true", help="no exploring starts")
+    p.add_argument("--keep-best", dest="keep_best", action="store_true",
+                   help="save the network of the best periodic evaluation instead of the last (tasks where SAC falls)")
     p.add_argument("--out", required=True, help="where to save the expert's actor (.pt)")
     p.set_defaults(func=cmd_train_expert)
 

@@ -112,3 +112,20 @@ def test_mujoco_pipeline_three_objectives_and_render(tmp_path):
     rendered = read_results(tmp_path / "r.json")["results"]
     assert sorted(p.rsplit("/", 1)[-1] for p in rendered) == ["gait_0.gif", "gait_1.gif"]
     assert all((tmp_path / f"gait_{j}.gif").stat().st_size > 0 for j in range(2))
+
+
+def test_train_expert_keep_best_saves_the_best_evaluation(tmp_path):
+    import torch
+
+    from moirl_lite.nets import load_actor
+
+    main(["train-expert", "--preference", "0.9,0.1", *TINY, "--eval-every", "100", "--keep-best",
+          "--run-dir", str(tmp_path / "run"), "--out", str(tmp_path / "e.pt"), "--results", str(tmp_path / "e.json")])
+    res = read_results(tmp_path / "e.json")
+    history, best_step = res["results"]["history"], res["results"]["best_step"]
+    scores = [h["scalar_return"][0] for h in history]
+    assert best_step == history[int(np.argmax(scores))]["step"] and res["provenance"]["config"]["keep_best"]
+    state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
+    actor, _ = load_actor(tmp_path / "e.pt")
+    for k, v in actor.state_dict().items():
+        assert torch.equal(v, state["best_actor"][k])
