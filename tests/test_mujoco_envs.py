@@ -4,6 +4,7 @@ computed from the simulator's own state on recorded steps, healthy reward and te
 import numpy as np
 import pytest
 
+from moirl_lite.config import project_root
 from moirl_lite.envs import LOCOMOTION, MO_ANT, MO_HUMANOID, MO_WALKER, PreferenceEnv, make_env
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -177,3 +178,27 @@ def test_mujoco_warnings_become_python_warnings_except_gymnasiums_deprecated_att
         _mujoco_warning("compiler attribute 'settotalmass' is deprecated")
         _mujoco_warning("Nan, Inf or huge value in QACC at DOF 0. The simulation is unstable.")
     assert len(caught) == 1 and "QACC" in str(caught[0].message)
+
+
+SHIPPED = [name for name in LOCOMOTION if (project_root() / f"data/mujoco/{name}/demos.npz").exists()]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_experts_reproduce_their_demonstrations(name):
+    """data/mujoco/<task>: 10 demonstrations per training preference, labelled, and each expert's first
+    demonstration is what its actor does from the same reset seed (collect --deterministic --seed 0)."""
+    from moirl_lite.demos import Demonstrations
+    from moirl_lite.evaluate import actor_policy, rollout
+    from moirl_lite.nets import load_actor
+
+    env_id, _, prefs = LOCOMOTION[name]
+    folder = project_root() / f"data/mujoco/{name}"
+    demos = Demonstrations.load(folder / "demos.npz", env_id=env_id)
+    R = demos.vector_returns()
+    for i, w in enumerate(prefs):
+        mine = np.flatnonzero(np.all(np.isclose(demos.preference, w), axis=1))
+        assert len(mine) == 10 and np.allclose(demos.label[mine], w) and demos.annotated[mine].all()
+        actor, meta = load_actor(folder / f"expert_{i}.pt")
+        assert meta["env_id"] == env_id and np.allclose(meta["preferences"], [w])
+        again = rollout(actor_policy(actor, deterministic=True), env_id, w, episodes=1, seed=1000 * i)
+        assert np.allclose(again.vector_returns[0], R[mine[0]], rtol=1e-4, atol=1e-2)
