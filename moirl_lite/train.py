@@ -7,7 +7,8 @@ steps, at the next episode boundary, the whole state is written to ``run_dir/che
 (networks, optimizers, replay buffer, every random generator, history); a later call with the
 same ``run_dir`` resumes from it and ends exactly where an uninterrupted run would. A NaN or
 infinite loss stops training with :class:`TrainingDiverged`, naming the step; the last
-checkpoint is left untouched. Taught in Chapter 4.
+checkpoint is left untouched. A finished run continues when called again with a larger ``steps`` and
+nothing else changed (the next episode starts fresh, as after an interruption). Taught in Chapter 4.
 """
 
 from __future__ import annotations
@@ -87,6 +88,18 @@ class TrainConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def to_dict_json(self) -> dict:
+        """:meth:`to_dict` as a JSON round trip gives it (tuples become lists), to compare with a checkpoint's."""
+        return json.loads(json.dumps(self.to_dict(), sort_keys=True))
+
+
+def _only_steps_grew(written: dict, config: TrainConfig) -> bool:
+    """A checkpoint of this configuration with fewer ``steps`` can be continued (``steps`` is a budget, not a
+    setting). Its replay buffer must not have wrapped, so that the longer run's buffer holds the same rows."""
+    new = config.to_dict_json()
+    same = {k: v for k, v in written.items() if k != "steps"} == {k: v for k, v in new.items() if k != "steps"}
+    return same and new["steps"] > written["steps"] and written["steps"] <= config.buffer_size
 
 
 @dataclass
@@ -220,10 +233,15 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
     if ckpt_path is not None and ckpt_path.exists():
         state = load_checkpoint(ckpt_path)
-        if state["config"] != json.dumps(config.to_dict(), sort_keys=True):
-            raise ValueError(f"{ckpt_path} was written by a different configuration; use another run_dir.")
+        written = json.loads(state["config"])
+        extending = written != config.to_dict_json() and _only_steps_grew(written, config)
+        if written != config.to_dict_json() and not extending:
+            raise ValueError(f"{ckpt_path} was written by a different configuration; use another run_dir "
+                             f"(only a larger `steps` may continue a run).")
         agent.load_state_dict(state["agent"])
         buffer.load_state_dict(state["buffer"])
+        if extending and buffer.size == written["steps"]:  # the old ring buffer was exactly full, never wrapped
+            buffer.pos = buffer.size
         torch.set_rng_state(state["torch_rng"])
         sampler.set_state(state["sampler_rng"])
         rng.bit_generator.state = json.loads(state["numpy_rng"])

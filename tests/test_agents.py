@@ -254,3 +254,18 @@ def test_moiq_pa_keeps_the_consensus_penalty_and_iq_has_none(demos):
         assert build_agent(small(algo, beta=3.0), env.observation_space, env.action_space).beta == expected
     iq = build_agent(small("iq", beta=3.0, preferences=[PREFS[0]]), env.observation_space, env.action_space)
     assert iq.beta == 0.0
+
+
+def test_a_finished_run_continues_with_a_larger_budget(demos, tmp_path):
+    short = train(small(steps=400), demos, run_dir=tmp_path, progress=False)
+    rows = torch.load(tmp_path / "checkpoint.pt", weights_only=True)["buffer"]["data"]["obs"]
+    longer = train(small(steps=800), demos, run_dir=tmp_path, progress=False)
+    assert longer.resumed_from == 400
+    assert longer.history[: len(short.history)] == short.history and longer.history[-1]["step"] == 800
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert state["step"] == 800 and state["buffer"]["size"] == 800
+    assert torch.equal(state["buffer"]["data"]["obs"][:400], rows)  # the first run's rows are kept, none overwritten
+    with pytest.raises(ValueError, match="only a larger `steps`"):
+        train(small(steps=400), demos, run_dir=tmp_path, progress=False)  # a smaller budget is not a continuation
+    with pytest.raises(ValueError, match="different configuration"):
+        train(small(steps=1200, beta=1.0), demos, run_dir=tmp_path, progress=False)
