@@ -2,8 +2,10 @@
 # Chapter 6's learners on the demonstrations of experiments/mujoco_experts.sh (run that first):
 #   MOIQ (beta = 5 and 0), MOIQ-PA in the low-annotation regime, IQ-Learn per preference and BC,
 #   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all).
-# Budget (configs/mujoco/*.json): 100k environment steps per run, 128x128 networks; IQ-Learn gets 100k per
-# preference (n times MOIQ's interactions, as in the paper). About 40 min per MOIQ run on one core here.
+# Budget (configs/mujoco/*.json): 300k environment steps per run, 128x128 networks; IQ-Learn gets 300k per
+# preference (n times MOIQ's interactions, as in the paper; IQ-Learn's own HalfCheetah budget is 500k).
+# 100k steps were measured to be too few on Mo-HalfCheetah (results/mujoco/halfcheetah/budget_100k/).
+# About 2 h per MOIQ run on one core here. A finished shorter run is continued, not restarted.
 # Writes results/mujoco/<env>/ (one JSON per run, with provenance) and the best MOIQ actors to data/mujoco/<env>/.
 # Resumable: a run whose results file exists is skipped, and a killed training resumes from runs/mujoco/.
 # DRY=1 prints the command lines instead. Usage: ENVS=halfcheetah SEEDS="0 1 2" ALGOS="moiq" JOBS=2 bash experiments/mujoco.sh
