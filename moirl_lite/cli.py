@@ -10,7 +10,7 @@ results are in ``results/README.md``.
   python -m moirl_lite collect --experts data/dst/expert_*.pt --episodes 10 --out data/dst/demos.npz
   python -m moirl_lite train --algo moiq --demos data/dst/demos.npz --seed 0 --results results/dst/moiq_s0.json
   python -m moirl_lite evaluate --actor runs/moiq_s0/actor.pt --demos data/dst/demos.npz --results r.json
-  python -m moirl_lite render --actor data/mujoco/halfcheetah/moiq_beta5_seed0.pt --out gait.gif
+  python -m moirl_lite render --actor data/mujoco/halfcheetah/expert_0.pt --out gait.gif
 """
 
 from __future__ import annotations
