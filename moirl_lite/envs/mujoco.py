@@ -59,8 +59,8 @@ def control_objective(action) -> float:
     return -float(np.sum(np.square(action)))
 
 
-class MoWalker(Walker2dEnv):
-    """Mo-Walker: ``[v_x, −‖a‖²] + healthy`` on gymnasium's Walker2d-v5 (Appendix A.2)."""
+class _SpeedAndEffort:
+    """``[v_x, −‖a‖²] + healthy``: the two objectives of Mo-Walker and Mo-Ant, on top of a gymnasium robot."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -73,18 +73,15 @@ class MoWalker(Walker2dEnv):
         return obs, vector.astype(np.float32), terminated, truncated, info
 
 
-class MoAnt(AntEnv):
+class MoWalker(_SpeedAndEffort, Walker2dEnv):
+    """Mo-Walker: ``[v_x, −‖a‖²] + healthy`` on gymnasium's Walker2d-v5 (Appendix A.2)."""
+
+
+class MoAnt(_SpeedAndEffort, AntEnv):
     """Mo-Ant: ``[v_x, −‖a‖²] + healthy`` on gymnasium's Ant-v5, 27-D observation (Appendix A.2)."""
 
     def __init__(self, include_cfrc_ext_in_observation: bool = False, **kwargs):
         super().__init__(include_cfrc_ext_in_observation=include_cfrc_ext_in_observation, **kwargs)
-        self.reward_space = Box(low=-np.inf, high=np.inf, shape=(2,))
-        self.reward_dim = 2
-
-    def step(self, action):
-        obs, _, terminated, truncated, info = super().step(action)
-        vector = np.array([info["x_velocity"], control_objective(action)]) + info["reward_survive"]
-        return obs, vector.astype(np.float32), terminated, truncated, info
 
 
 class MoHumanoid(HumanoidEnv):
