@@ -8,7 +8,7 @@ steps, at the next episode boundary, the whole state is written to ``run_dir/che
 same ``run_dir`` resumes from it and ends exactly where an uninterrupted run would. A NaN or
 infinite loss stops training with :class:`TrainingDiverged`, naming the step; the last
 checkpoint is left untouched. A finished run continues when called again with a larger ``steps`` and
-nothing else changed (the next episode starts fresh, as after an interruption). Taught in Chapter 4.
+nothing else changed (if it ended mid-episode, the continuation starts a fresh one). Taught in Chapter 4.
 """
 
 from __future__ import annotations
