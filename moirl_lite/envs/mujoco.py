@@ -110,10 +110,12 @@ def _mujoco_warning(message: str) -> None:
     warnings.warn(f"MuJoCo: {message.strip()}", RuntimeWarning, stacklevel=2)
 
 
+# Once, on import: MuJoCo's warnings go through Python's ``warnings``, not raw stderr (which notebooks show).
+mujoco.set_mju_user_warning(_mujoco_warning)
+
+
 def register_envs() -> None:
-    """Register Mo-Walker, Mo-Ant and Mo-Humanoid with gymnasium (idempotent), and route MuJoCo's
-    warnings through Python's ``warnings`` instead of raw stderr (where notebooks would show them)."""
-    mujoco.set_mju_user_warning(_mujoco_warning)
+    """Register Mo-Walker, Mo-Ant and Mo-Humanoid with gymnasium (idempotent)."""
     for env_id, cls in ((MO_WALKER, MoWalker), (MO_ANT, MoAnt), (MO_HUMANOID, MoHumanoid)):
         if env_id not in gym.registry:
             gym.register(env_id, entry_point=cls, max_episode_steps=TIME_LIMIT)
