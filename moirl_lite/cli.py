@@ -74,6 +74,8 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iq-loss", dest="iq_loss", choices=["value", "v0"])
     p.add_argument("--absorbing", action=argparse.BooleanOptionalAction, default=None,
                    help="DAC absorbing state after termination (MOIQ/IQ)")
+    p.add_argument("--obs-norm", dest="obs_norm", choices=["box", "demos"],
+                   help="'demos': standardize unbounded observation dimensions by the demonstrations' states")
     p.add_argument("--eval-every", dest="eval_every", type=int)
     p.add_argument("--eval-episodes", dest="eval_episodes", type=int)
     p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int)

@@ -73,6 +73,7 @@ class TrainConfig:
     posterior_keep: int = 20  # the agent's most recent episodes kept per preference
     posterior_pretrain: int = 200  # steps on the annotated demonstrations before training starts
     expert_mix: str = "halves"  # "halves": Eq. 8's ½ρ_LE + ½ρ_e; "pooled": every demonstration weighs the same
+    obs_norm: str = "box"  # "box": a bounded box onto [-1, 1]; "demos": unbounded dims standardized (observation_bounds)
     # bookkeeping
     eval_every: int = 5_000
     eval_episodes: int = 5
@@ -81,6 +82,8 @@ class TrainConfig:
     def __post_init__(self):
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}.")
+        if self.obs_norm not in ("box", "demos"):
+            raise ValueError(f"obs_norm must be 'box' or 'demos', got {self.obs_norm!r}.")
         if self.expert_mix not in ("halves", "pooled"):
             raise ValueError(f"expert_mix must be 'halves' or 'pooled', got {self.expert_mix!r}.")
         self.preferences = validate_preferences(self.preferences).tolist()
@@ -114,9 +117,30 @@ class TrainResult:
     best_actor: dict | None = None  # that actor's state_dict
 
 
-def build_agent(config: TrainConfig, obs_space, act_space):
-    """The agent named by ``config.algo`` for these spaces."""
-    kw = {"hidden": config.hidden, "obs_low": obs_space.low, "obs_high": obs_space.high}
+def observation_bounds(config: TrainConfig, obs_space, demos: Demonstrations | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """The box the networks map onto [-1, 1] (:class:`~moirl_lite.nets.ObsScaler`).
+
+    ``obs_norm="box"``: the observation space's own bounds; unbounded dimensions pass through as they are.
+    ``obs_norm="demos"``: unbounded dimensions become mean ± std of the demonstrations' states, i.e. they are
+    standardized. MuJoCo's joint velocities have standard deviations near 8 while ω lies in [0, 1]; left
+    raw, they drown the preference input and one network struggles to act differently for different ω
+    (Chapter 6). The statistics are fixed before training from data the learner is given anyway.
+    """
+    low, high = np.array(obs_space.low, dtype=np.float64), np.array(obs_space.high, dtype=np.float64)
+    if config.obs_norm == "demos":
+        if demos is None:
+            raise ValueError("obs_norm='demos' standardizes by the demonstrations' states; pass demos=.")
+        free = ~(np.isfinite(low) & np.isfinite(high))
+        mean, std = demos.obs.mean(0), np.maximum(demos.obs.std(0), 1e-3)
+        low[free], high[free] = (mean - std)[free], (mean + std)[free]
+    return low, high
+
+
+def build_agent(config: TrainConfig, obs_space, act_space, demos: Demonstrations | None = None):
+    """The agent named by ``config.algo`` for these spaces (``demos`` only for ``obs_norm="demos"``)."""
+    low, high = observation_bounds(config, obs_space, demos)
+    kw = {"hidden": config.hidden, "obs_low": low, "obs_high": high}
     dims = (obs_space.shape[0], act_space.shape[0], config.preferences)
     if config.algo == "sac":
         return SAC(*dims, lr=config.lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
@@ -194,8 +218,6 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     W = np.asarray(config.preferences)
     n = len(W)
     env = PreferenceEnv(make_env(config.env_id), W[0])  # checks ω against the env's number of objectives
-    agent = build_agent(config, env.observation_space, env.action_space)
-    expert, annotator, unlabelled = None, None, None
     if config.algo != "sac":
         if demos is None:
             raise ValueError(f"{config.algo} learns from demonstrations; pass demos=.")
@@ -205,10 +227,13 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             if n != 1:
                 raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
             demos = demos.select(np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1)))
+    agent = build_agent(config, env.observation_space, env.action_space, demos)
+    expert, annotator, unlabelled = None, None, None
+    if config.algo != "sac":
         if config.algo == "moiq_pa":
             annotator = PreferenceAnnotator(demos, W, config.window, config.hidden, config.posterior_lr,
                                             config.posterior_batch, config.posterior_steps, config.posterior_keep,
-                                            env.observation_space.low, env.observation_space.high)
+                                            *observation_bounds(config, env.observation_space, demos))
             expert = expert_batch_source(annotator.labelled, W)
         else:
             expert = expert_batch_source(demos, W)
@@ -233,7 +258,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
     if ckpt_path is not None and ckpt_path.exists():
         state = load_checkpoint(ckpt_path)
-        written = json.loads(state["config"])
+        written = {**TrainConfig(algo=config.algo).to_dict_json(), **json.loads(state["config"])}  # keys added later
         extending = written != config.to_dict_json() and _only_steps_grew(written, config)
         if written != config.to_dict_json() and not extending:
             raise ValueError(f"{ckpt_path} was written by a different configuration; use another run_dir "

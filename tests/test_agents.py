@@ -269,3 +269,62 @@ def test_a_finished_run_continues_with_a_larger_budget(demos, tmp_path):
         train(small(steps=400), demos, run_dir=tmp_path, progress=False)  # a smaller budget is not a continuation
     with pytest.raises(ValueError, match="different configuration"):
         train(small(steps=1200, beta=1.0), demos, run_dir=tmp_path, progress=False)
+
+
+def test_observation_bounds_standardize_only_unbounded_dims():
+    import gymnasium as gym
+    from types import SimpleNamespace
+
+    from moirl_lite.train import observation_bounds
+
+    space = gym.spaces.Box(low=np.array([0.0, -np.inf, -np.inf], np.float32), high=np.array([10.0, np.inf, np.inf], np.float32))
+    rng = np.random.default_rng(0)
+    states = SimpleNamespace(obs=np.column_stack([rng.uniform(0, 10, 500), rng.normal(3, 8, 500),
+                                                  np.full(500, 2.0)]).astype(np.float32))
+    low, high = observation_bounds(small(obs_norm="box"), space, states)
+    assert low[0] == 0 and high[0] == 10 and np.isinf(low[1:]).all()
+    low, high = observation_bounds(small(obs_norm="demos"), space, states)
+    assert (low[0], high[0]) == (0.0, 10.0)  # a bounded dimension keeps its box
+    from moirl_lite.nets import ObsScaler
+
+    scaled = ObsScaler(low, high)(torch.as_tensor(states.obs)).numpy()
+    assert np.allclose(scaled[:, 1].mean(), 0, atol=1e-4) and np.isclose(scaled[:, 1].std(), 1, atol=1e-3)
+    assert np.all(np.isfinite(scaled[:, 2]))  # a constant dimension is centred, not divided by zero
+    with pytest.raises(ValueError, match="pass demos"):
+        observation_bounds(small(obs_norm="demos"), space, None)
+    with pytest.raises(ValueError, match="obs_norm"):
+        small(obs_norm="running")
+
+
+def test_a_standardized_actor_survives_save_and_load(tmp_path):
+    import gymnasium as gym
+    from types import SimpleNamespace
+
+    from moirl_lite.nets import load_actor, save_actor
+    from moirl_lite.train import build_agent
+
+    obs_space = gym.spaces.Box(-np.inf, np.inf, (3,))
+    act_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    states = SimpleNamespace(obs=np.random.default_rng(1).normal(5, 9, (200, 3)).astype(np.float32))
+    agent = build_agent(small(obs_norm="demos"), obs_space, act_space, states)
+    assert not torch.allclose(agent.actor.scale.halfwidth, torch.ones(3))
+    meta = {"obs_dim": 3, "act_dim": 2, "pref_dim": 2, "hidden": [16, 16],
+            "obs_low": obs_space.low.tolist(), "obs_high": obs_space.high.tolist()}
+    save_actor(agent.actor, tmp_path / "a.pt", meta)
+    loaded, _ = load_actor(tmp_path / "a.pt")
+    obs, w = torch.as_tensor(states.obs[:20]), torch.tensor([[0.9, 0.1]]).expand(20, -1)
+    assert torch.equal(loaded.mode(obs, w), agent.actor.mode(obs, w))  # the statistics travel in the weights
+
+
+def test_a_checkpoint_from_before_a_setting_existed_still_resumes(demos, tmp_path):
+    import json
+
+    train(small(steps=400), demos, run_dir=tmp_path, progress=False)
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    written = json.loads(state["config"])
+    del written["obs_norm"]  # as every checkpoint written before obs_norm was added
+    state["config"] = json.dumps(written, sort_keys=True)
+    torch.save(state, tmp_path / "checkpoint.pt")
+    assert train(small(steps=800), demos, run_dir=tmp_path, progress=False).resumed_from == 400
+    with pytest.raises(ValueError, match="different configuration"):
+        train(small(steps=1200, obs_norm="demos"), demos, run_dir=tmp_path, progress=False)
