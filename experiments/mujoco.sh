@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Chapter 6's learners on the demonstrations of experiments/mujoco_experts.sh (run that first):
 #   MOIQ (beta = 5 and 0), MOIQ-PA in the low-annotation regime, IQ-Learn per preference and BC,
-#   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all).
+#   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all five);
+#   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps).
 # Budget (configs/mujoco/*.json): 300k environment steps per run, 128x128 networks; IQ-Learn gets 300k per
 # preference (n times MOIQ's interactions, as in the paper; IQ-Learn's own HalfCheetah budget is 500k).
 # 100k steps were measured to be too few on Mo-HalfCheetah (results/mujoco/halfcheetah/budget_100k/).
@@ -38,6 +39,8 @@ for env in $ENVS; do
       case $algo in
         moiq) add moiq_beta5_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 \
                 --preferences "'${PREFS[$env]}'" --actor-out "$D/moiq_beta5_seed$seed.pt" ;;
+        moiq_rawobs) add moiq_rawobs_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 --obs-norm box \
+                --steps 60000 --preferences "'${PREFS[$env]}'" --no-sweep ;;  # the ablation of Chapter 6.3
         moiq_beta0) add moiq_beta0_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 0 \
                 --preferences "'${PREFS[$env]}'" ;;
         moiq_pa) add moiq_pa_low_seed$seed --algo moiq_pa --config configs/mujoco/moiq_pa.json --regime low \

@@ -26,7 +26,11 @@ def mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> nn.Sequential:
 
 
 class ObsScaler(nn.Module):
-    """Affine map of a bounded observation box onto [-1, 1]; identity where a bound is infinite."""
+    """Affine map of a box onto [-1, 1]; identity where a bound is infinite.
+
+    The box is the observation space's own, or mean ± std of the demonstrations' states for unbounded dimensions,
+    which standardizes them (``moirl_lite.train.observation_bounds``). The map is stored with the weights.
+    """
 
     def __init__(self, low=None, high=None, dim: int | None = None):
         super().__init__()
