@@ -272,8 +272,9 @@ def test_a_finished_run_continues_with_a_larger_budget(demos, tmp_path):
 
 
 def test_observation_bounds_standardize_only_unbounded_dims():
-    import gymnasium as gym
     from types import SimpleNamespace
+
+    import gymnasium as gym
 
     from moirl_lite.train import observation_bounds
 
@@ -297,8 +298,9 @@ def test_observation_bounds_standardize_only_unbounded_dims():
 
 
 def test_a_standardized_actor_survives_save_and_load(tmp_path):
-    import gymnasium as gym
     from types import SimpleNamespace
+
+    import gymnasium as gym
 
     from moirl_lite.nets import load_actor, save_actor
     from moirl_lite.train import build_agent
