@@ -3,10 +3,11 @@
 #   MOIQ (beta = 5 and 0), MOIQ-PA in the low-annotation regime, IQ-Learn per preference and BC,
 #   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all five);
 #   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps).
-# Budget (configs/mujoco/*.json): 300k environment steps per run, 128x128 networks; IQ-Learn gets 300k per
+# Budget (configs/mujoco/*.json): 100k environment steps per run, 128x128 networks; IQ-Learn gets 100k per
 # preference (n times MOIQ's interactions, as in the paper; IQ-Learn's own HalfCheetah budget is 500k).
-# 100k steps were measured to be too few on Mo-HalfCheetah (results/mujoco/halfcheetah/budget_100k/).
-# About 2 h per MOIQ run on one core here. A finished shorter run is continued, not restarted.
+# With raw observations 100k steps were too few on Mo-HalfCheetah (results/mujoco/halfcheetah/budget_100k/);
+# with standardized ones ("obs_norm": "demos") MOIQ runs on every preference by then.
+# About 35 min per MOIQ run on one core here, two side by side. A finished shorter run is continued, not restarted.
 # Writes results/mujoco/<env>/ (one JSON per run, with provenance) and the best MOIQ actors to data/mujoco/<env>/.
 # Resumable: a run whose results file exists is skipped, and a killed training resumes from runs/mujoco/.
 # DRY=1 prints the command lines instead. Usage: ENVS=halfcheetah SEEDS="0 1 2" ALGOS="moiq" JOBS=2 bash experiments/mujoco.sh
