@@ -5,7 +5,7 @@
 #   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps).
 # Budget (configs/mujoco/*.json): 100k environment steps per run, 128x128 networks; IQ-Learn gets 100k per
 # preference (n times MOIQ's interactions, as in the paper; IQ-Learn's own HalfCheetah budget is 500k).
-# With raw observations 100k steps were too few on Mo-HalfCheetah (results/mujoco/halfcheetah/budget_100k/);
+# With raw observations 100k steps were too few on Mo-HalfCheetah (results/mujoco/halfcheetah/raw_obs/);
 # with standardized ones ("obs_norm": "demos") MOIQ runs on every preference by then.
 # About 35 min per MOIQ run on one core here, two side by side. A finished shorter run is continued, not restarted.
 # Writes results/mujoco/<env>/ (one JSON per run, with provenance) and the best MOIQ actors to data/mujoco/<env>/.
