@@ -95,7 +95,7 @@ def cmd_train_expert(args) -> dict:
         save_trained_actor(result, args.out)
     return {"config": {**config.to_dict(), "keep_best": args.keep_best},
             "results": {"history": result.history, "actor": args.out, "best_step": result.best_step,
-                        "train_wall_time_s": result.wall_time}}
+                        "train_wall_time_s": result.wall_time, "resumed_from": result.resumed_from}}
 
 
 def cmd_collect(args) -> dict:

@@ -145,7 +145,8 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     best_actor = best_network(result)
     best = score(best_actor)
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
-           "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time}
+           "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time,
+           "resumed_from": result.resumed_from}
     if sweep:
         out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
     return result, out

@@ -111,7 +111,7 @@ class TrainResult:
     agent: object
     history: list  # one dict per evaluation: step, per-preference mean vector and scalar returns
     losses: list  # (step, info) every 1 000 updates
-    wall_time: float
+    wall_time: float  # seconds of training over every call that built this run, resumed ones included
     resumed_from: int | None
     best_step: int | None = None  # the evaluation with the highest ``score`` (the paper's "best model")
     best_actor: dict | None = None  # that actor's state_dict
@@ -253,6 +253,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     buffer = ReplayBuffer(min(config.buffer_size, config.steps), env.observation_space.shape[0],
                           env.action_space.shape[0], env.reward_dim)
     history, losses, step, episode, resumed_from = [], [], 0, 0, None
+    elapsed_before = 0.0  # training time of earlier calls on this run_dir
     best = {"step": None, "score": -math.inf, "actor": None}
 
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
@@ -275,6 +276,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
         if annotator is not None:
             annotator.load_state_dict(state["annotator"])
         step = resumed_from = int(state["step"])
+        elapsed_before = float(state.get("elapsed_s", 0.0))  # absent in checkpoints written before it was kept
         episode = int(state["episode"])
 
     def checkpoint():
@@ -286,6 +288,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
             "sampler_rng": sampler.get_state(), "numpy_rng": json.dumps(rng.bit_generator.state),
             "history": json.dumps(history), "losses": json.dumps(losses),
+            "elapsed_s": elapsed_before + time.perf_counter() - start_time,
             "best_step": best["step"], "best_score": best["score"], "best_actor": best["actor"],
             "annotator": annotator.state_dict() if annotator is not None else None})
 
@@ -359,5 +362,5 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     env.close()
     if step >= config.steps and ckpt_path is not None:
         checkpoint()
-    return TrainResult(config, agent, history, losses, time.perf_counter() - start_time, resumed_from,
+    return TrainResult(config, agent, history, losses, elapsed_before + time.perf_counter() - start_time, resumed_from,
                        best["step"], best["actor"])

@@ -1,5 +1,7 @@
 """SAC, IQ-Learn / MOIQ (Eq. 8, 9) and the training loop: known answers, determinism, resume, NaN (Chapter 4)."""
 
+import time
+
 import numpy as np
 import pytest
 import torch
@@ -190,7 +192,9 @@ def test_resume_equals_uninterrupted(demos, tmp_path, algo):
     whole = train(cfg, d, progress=False)
     part = train(cfg, d, run_dir=tmp_path, progress=False, stop_after=370)  # "killed" after 370 steps
     assert part.history == whole.history[:1]
+    t0 = time.perf_counter()
     resumed = train(cfg, d, run_dir=tmp_path, progress=False)
+    assert resumed.wall_time > time.perf_counter() - t0  # the killed call's training time is counted too
     assert resumed.resumed_from is not None and 0 < resumed.resumed_from <= 370
     assert torch.equal(params(resumed.agent), params(whole.agent))
     assert resumed.history == whole.history
