@@ -124,7 +124,8 @@ def cmd_train(args) -> dict:
     if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
         config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
-                                   sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs)
+                                   sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs,
+                                   test_episodes=args.test_episodes)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
     if args.disentangle:  # Table 1: NMI/ENT of the best network's sampled episodes, classified by a net fitted to all demos
         classifier = train_classifier(all_demos, true_prefs, seed=config.seed)
@@ -200,6 +201,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", required=True)
     p.add_argument("--preferences", help="training preferences, e.g. '0.9,0.1;0.5,0.5;0.1,0.9' (IQ: one)")
     p.add_argument("--no-sweep", action="store_true")
+    p.add_argument("--test-episodes", dest="test_episodes", type=int, default=10,
+                   help="held-out episodes per preference that test the best network (results' 'test')")
     p.add_argument("--regime", default="as-is", help=f"annotation regime, one of {annotation.REGIMES} (Chapter 5)")
     p.add_argument("--disentangle", type=int, default=0, metavar="EPISODES",
                    help="also report NMI/ENT (Table 1) from this many rollouts per preference")

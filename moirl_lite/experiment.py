@@ -19,6 +19,10 @@ from .train import TrainConfig, TrainResult, train
 #: Reference points for the hypervolume of each environment's transfer sweep (Tables 3, 6). DST: no
 #: treasure and 25 steps (Chapter 4). MuJoCo (Chapter 6): no progress and the largest control cost a
 #: 1 000-step episode can pay, −act_dim per step (a sweep point that does worse adds no volume).
+#: Reset seeds of the held-out test episodes of a best network (periodic evaluations use 10 000 onwards,
+#: transfer sweeps 20 000 onwards, training episodes draw theirs from the run's generator).
+TEST_SEED = 30_000
+
 HV_REFERENCE = {
     "moirl_lite/ContinuousDST-v0": [0.0, -25.0],
     "mo-halfcheetah-v5": [0.0, -6000.0],
@@ -78,16 +82,18 @@ def collect_from_experts(experts: list, env_id: str, episodes: int = 10, seed: i
 
 
 def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episodes: int = 10,
-                 random: list[float] | None = None, keep_paths: bool = False, true_preferences=None) -> dict:
+                 random: list[float] | None = None, keep_paths: bool = False, true_preferences=None,
+                 seed: int = 10_000) -> dict:
     """Vector and scalar returns per preference and the normalized return against random and expert.
 
     The policy is run conditioned on ``preferences``; its returns are scalarized and compared with
     the demonstrators of ``true_preferences`` (default: the same). They differ when the learner was
     told wrong labels (Table 4): π(·|s, ω_label) is judged by the preference of the expert it imitates.
     ``keep_paths`` adds each preference's first evaluation episode as a list of observations.
+    Episode i starts from reset seed ``seed + i``; the default is that of the periodic evaluations.
     """
     true_preferences = preferences if true_preferences is None else true_preferences
-    rolls = evaluate(actor_policy(actor), env_id, preferences, episodes, keep_paths=keep_paths)
+    rolls = evaluate(actor_policy(actor), env_id, preferences, episodes, seed=seed, keep_paths=keep_paths)
     random = random if random is not None else random_scores(env_id, true_preferences)
     expert = expert_scores(demos, true_preferences)
     summary = summarize(rolls)
@@ -119,12 +125,14 @@ def best_network(result: TrainResult):
 
 def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
                      sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False,
-                     true_preferences=None) -> tuple[TrainResult, dict]:
+                     true_preferences=None, test_episodes: int = 10) -> tuple[TrainResult, dict]:
     """Train MOIQ / IQ / BC on ``demos`` and score it: per-preference returns, normalized return, sweep.
 
     Scores are reported twice: for the final network (``final``) and for the network of the
     periodic evaluation with the highest mean normalized return (``best``, the protocol of the
-    paper's Table 5 and Figure 3). The transfer sweep uses the best network. For IQ
+    paper's Table 5 and Figure 3). ``best`` reuses the evaluation episodes that chose it, so it is biased
+    upwards; ``test`` scores the same network on ``test_episodes`` other episodes (reset seeds from
+    :data:`TEST_SEED`), as the paper's Table 2 tests its best model afresh. The transfer sweep uses the best network. For IQ
     (single-objective) pass one preference in ``config.preferences``. ``true_preferences`` are the
     demonstrators' real preferences when the learner was told others (see :func:`score_policy`).
     """
@@ -144,7 +152,10 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     final = score(result.agent.actor)
     best_actor = best_network(result)
     best = score(best_actor)
+    test = score_policy(best_actor, config.env_id, config.preferences, demos, test_episodes, random,
+                        true_preferences=W_true.tolist(), seed=TEST_SEED)
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
+           "test": dict(test, step=result.best_step, episodes=test_episodes),
            "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time,
            "resumed_from": result.resumed_from}
     if sweep:

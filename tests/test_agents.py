@@ -334,3 +334,23 @@ def test_a_checkpoint_from_before_a_setting_existed_still_resumes(demos, tmp_pat
     assert train(small(steps=800), demos, run_dir=tmp_path, progress=False).resumed_from == 400
     with pytest.raises(ValueError, match="different configuration"):
         train(small(steps=1200, obs_norm="demos"), demos, run_dir=tmp_path, progress=False)
+
+
+def test_the_best_network_is_tested_on_episodes_that_did_not_choose_it(demos, monkeypatch):
+    from moirl_lite import evaluate as ev
+    from moirl_lite.experiment import TEST_SEED, learn_from_demos
+
+    starts, original = [], ev.rollout
+
+    def spy(policy, env_id, preference, episodes=10, seed=0, **kw):
+        starts.append(range(seed, seed + episodes))
+        return original(policy, env_id, preference, episodes, seed, **kw)
+
+    monkeypatch.setattr(ev, "rollout", spy)
+    _, out = learn_from_demos(small(steps=400), demos, progress=False, sweep=False, test_episodes=4)
+    tested = [r for r in starts if r.start == TEST_SEED]
+    assert len(tested) == len(PREFS) and all(len(r) == 4 for r in tested)
+    chose = {s for r in starts if r.start != TEST_SEED for s in r}
+    assert chose and not chose & set(range(TEST_SEED, TEST_SEED + 4))
+    assert out["test"]["episodes"] == 4 and out["test"]["step"] == out["best"]["step"]
+    assert len(out["test"]["normalized_return"]) == len(PREFS)
