@@ -16,13 +16,13 @@ from .nets import save_actor
 from .preferences import sweep_for
 from .train import TrainConfig, TrainResult, train
 
-#: Reference points for the hypervolume of each environment's transfer sweep (Tables 3, 6). DST: no
-#: treasure and 25 steps (Chapter 4). MuJoCo (Chapter 6): no progress and the largest control cost a
-#: 1 000-step episode can pay, −act_dim per step (a sweep point that does worse adds no volume).
 #: Reset seeds of the held-out test episodes of a best network (periodic evaluations use 10 000 onwards,
 #: transfer sweeps 20 000 onwards, training episodes draw theirs from the run's generator).
 TEST_SEED = 30_000
 
+#: Reference points for the hypervolume of each environment's transfer sweep (Tables 3, 6). DST: no
+#: treasure and 25 steps (Chapter 4). MuJoCo (Chapter 6): no progress and the largest control cost a
+#: 1 000-step episode can pay, −act_dim per step (a sweep point that does worse adds no volume).
 HV_REFERENCE = {
     "moirl_lite/ContinuousDST-v0": [0.0, -25.0],
     "mo-halfcheetah-v5": [0.0, -6000.0],
