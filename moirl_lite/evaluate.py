@@ -80,17 +80,20 @@ def rollout(policy: Policy, env_id: str, preference, episodes: int = 10, seed: i
 
 
 def record_frames(policy: Policy, env_id: str, preference, steps: int = 200, every: int = 4, seed: int = 0,
-                  size: tuple[int, int] = (320, 240)) -> tuple[np.ndarray, np.ndarray]:
+                  size: tuple[int, int] = (320, 240), camera: str | None = "track") -> tuple[np.ndarray, np.ndarray]:
     """Frames of one episode of ``policy`` under ω, for a GIF or a strip (Chapter 6's gaits).
 
     Renders every ``every``-th of the first ``steps`` steps off-screen (``rgb_array``; set
     ``MUJOCO_GL=egl`` on a machine without a display). Returns ``(frames, vector_return)`` with
-    frames shaped ``(n, height, width, 3)`` and the vector return of the steps taken.
+    frames shaped ``(n, height, width, 3)`` and the vector return of the steps taken. ``camera`` names a
+    camera of the model: every gymnasium locomotion robot has ``"track"``, which follows its centre of mass
+    (HalfCheetah's default view does not, and a runner leaves the picture); ``None`` keeps the default view.
     """
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"  # headless: gymnasium would try GLFW first and fail without a display
     width, height = size
-    env = PreferenceEnv(make_env(env_id, render_mode="rgb_array", width=width, height=height), preference)
+    view = {} if camera is None else {"camera_name": camera}
+    env = PreferenceEnv(make_env(env_id, render_mode="rgb_array", width=width, height=height, **view), preference)
     obs, _ = env.reset(seed=seed)
     frames, total = [env.render()], np.zeros(env.reward_dim)
     for t in range(1, steps + 1):

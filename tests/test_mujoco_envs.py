@@ -202,3 +202,23 @@ def test_shipped_experts_reproduce_their_demonstrations(name):
         assert meta["env_id"] == env_id and np.allclose(meta["preferences"], [w])
         again = rollout(actor_policy(actor, deterministic=True), env_id, w, episodes=1, seed=1000 * i)
         assert np.allclose(again.vector_returns[0], R[mine[0]], rtol=1e-4, atol=1e-2)
+
+
+def test_record_frames_follows_a_runner_with_the_tracking_camera():
+    from moirl_lite.config import project_root
+    from moirl_lite.evaluate import actor_policy, record_frames
+    from moirl_lite.nets import load_actor
+
+    runner, _ = load_actor(project_root() / "data/mujoco/halfcheetah/expert_0.pt")  # ~6 m/s: 7 m in 120 steps
+
+    def robot_pixels(frame):  # the cheetah is tan (red > green > blue); the floor is green-white and black
+        r, g, b = (frame[..., i].astype(int) for i in range(3))
+        return int(((r > g + 20) & (g > b + 20)).sum())
+
+    tracked, _ = record_frames(actor_policy(runner), "mo-halfcheetah-v5", [0.9, 0.1], steps=120, every=120,
+                               size=(96, 72))
+    fixed, _ = record_frames(actor_policy(runner), "mo-halfcheetah-v5", [0.9, 0.1], steps=120, every=120,
+                             size=(96, 72), camera=None)
+    assert robot_pixels(tracked[0]) > 20 and robot_pixels(fixed[0]) > 20  # both start on the robot
+    assert robot_pixels(tracked[-1]) > 20  # the tracking camera still shows it
+    assert robot_pixels(fixed[-1]) < robot_pixels(fixed[0]) / 4  # the default view has lost it
