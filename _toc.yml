@@ -15,3 +15,4 @@ parts:
     chapters:
       - file: book/04_moiq_continuous_dst
       - file: book/05_moiq_pa
+      - file: book/06_locomotion
