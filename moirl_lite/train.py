@@ -227,6 +227,8 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             if n != 1:
                 raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
             demos = demos.select(np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1)))
+    # Built after IQ's demonstrations are chosen (its inputs are standardized by them) and before the
+    # annotator, whose network would otherwise take the agent's draws from the torch generator.
     agent = build_agent(config, env.observation_space, env.action_space, demos)
     expert, annotator, unlabelled = None, None, None
     if config.algo != "sac":
@@ -254,14 +256,16 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
                           env.action_space.shape[0], env.reward_dim)
     history, losses, step, episode, resumed_from = [], [], 0, 0, None
     elapsed_before = 0.0  # training time of earlier calls on this run_dir
+    elapsed = lambda: elapsed_before + time.perf_counter() - start_time
     best = {"step": None, "score": -math.inf, "actor": None}
 
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
     if ckpt_path is not None and ckpt_path.exists():
         state = load_checkpoint(ckpt_path)
         written = {**TrainConfig(algo=config.algo).to_dict_json(), **json.loads(state["config"])}  # keys added later
-        extending = written != config.to_dict_json() and _only_steps_grew(written, config)
-        if written != config.to_dict_json() and not extending:
+        changed = written != config.to_dict_json()
+        extending = changed and _only_steps_grew(written, config)
+        if changed and not extending:
             raise ValueError(f"{ckpt_path} was written by a different configuration; use another run_dir "
                              f"(only a larger `steps` may continue a run).")
         agent.load_state_dict(state["agent"])
@@ -288,7 +292,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
             "sampler_rng": sampler.get_state(), "numpy_rng": json.dumps(rng.bit_generator.state),
             "history": json.dumps(history), "losses": json.dumps(losses),
-            "elapsed_s": elapsed_before + time.perf_counter() - start_time,
+            "elapsed_s": elapsed(),
             "best_step": best["step"], "best_score": best["score"], "best_actor": best["actor"],
             "annotator": annotator.state_dict() if annotator is not None else None})
 
@@ -362,5 +366,4 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     env.close()
     if step >= config.steps and ckpt_path is not None:
         checkpoint()
-    return TrainResult(config, agent, history, losses, elapsed_before + time.perf_counter() - start_time, resumed_from,
-                       best["step"], best["actor"])
+    return TrainResult(config, agent, history, losses, elapsed(), resumed_from, best["step"], best["actor"])
