@@ -2,8 +2,9 @@
 # Chapter 6's experts and demonstrations, from scratch, on a CPU:
 #   one SAC expert per preference -> 10 demonstrations per expert (its mean action), for each task in ENVS.
 #   HalfCheetah: configs/mujoco/expert.json (100k environment steps, 256x256, the last network).
-#   Tasks that can fall (Hopper, Walker, Ant, Humanoid): configs/mujoco/expert_legged.json (150k steps) and
+#   Tasks that can fall (Hopper, Walker, Ant, Humanoid): configs/mujoco/expert_legged.json (300k steps) and
 #   --keep-best, the network of the best periodic evaluation (3 episodes each): SAC's last one often falls.
+#   150k was too few on Mo-Hopper: the best network for [0.8, 0.1, 0.1] stood still (x-velocity ~0) and later ones fell.
 # Writes data/mujoco/<env>/ (expert_<i>.pt, demos.npz) and results/mujoco/<env>/ (one JSON per step, with provenance).
 # Resumable: a step whose output exists is skipped, and a killed training resumes from runs/mujoco/.
 # JOBS=2 trains two experts side by side (one thread each); a 100k-step expert is ~25 min on this machine.
