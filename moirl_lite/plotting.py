@@ -125,6 +125,29 @@ def plot_front(
     return ax
 
 
+def plot_projections(points, prefs, axes=None, objective_names: Sequence[str] | None = None, label: str | None = None,
+                     **plot_kwargs):
+    """Figure 10's view of a three-objective transfer sweep: one panel per edge of the sweep
+    (:func:`moirl_lite.preferences.sweep_edges`), plotting the returns of the two objectives whose weights move.
+
+    ``points`` holds one return vector per preference of ``prefs``. Returns the axes. Taught in Chapter 6.
+    """
+    from .preferences import sweep_edges
+
+    P = np.asarray(points, dtype=float)
+    edges = sweep_edges(prefs)
+    if P.shape[0] != len(np.asarray(prefs)):
+        raise ValueError(f"{P.shape[0]} return vectors for {len(np.asarray(prefs))} preferences.")
+    if axes is None:
+        _, axes = plt.subplots(1, len(edges), figsize=(4.2 * len(edges), 3.6))
+    axes = np.atleast_1d(axes)
+    names = objective_names or [f"objective {k + 1}" for k in range(P.shape[1])]
+    for ax, (rows, (i, j)) in zip(axes, edges):
+        ax.plot(P[rows, i], P[rows, j], "o-", ms=4, label=label, **plot_kwargs)
+        ax.set(xlabel=f"{names[i]} return", ylabel=f"{names[j]} return")
+    return axes
+
+
 def draw_policy(dst, policy, ax=None, color: str = "#222222", min_prob: float = 0.05, states=None):
     """Arrows of a policy on a Deep Sea Treasure map (draw the map first with :func:`draw_dst`).
 

@@ -86,6 +86,27 @@ def projection_sweep() -> np.ndarray:
                                     np.hstack([hi, rest, lo])]), 10)
 
 
+def sweep_edges(prefs) -> list[tuple[np.ndarray, tuple[int, int]]]:
+    """Split a projection sweep into its edges: for each run of consecutive preferences in which the same two
+    objectives change (and every other one stays fixed), the row indices and those two objectives.
+
+    For :func:`projection_sweep` this gives Figure 10's three panels: objectives (0, 1), (1, 2) and (0, 2).
+    Taught in Chapter 6.
+    """
+    W = validate_preferences(prefs)
+    edges, start = [], 0
+    while start < len(W):
+        end = start + 1
+        while end < len(W) and np.array_equal(np.isclose(W[end], W[start]), np.isclose(W[start + 1], W[start])):
+            end += 1
+        moving = np.flatnonzero(~np.isclose(W[min(start + 1, end - 1)], W[start]))
+        if end - start < 2 or len(moving) != 2:
+            raise ValueError(f"Rows {start}..{end - 1} of the sweep do not move weight between exactly two objectives.")
+        edges.append((np.arange(start, end), (int(moving[0]), int(moving[1]))))
+        start = end
+    return edges
+
+
 def sweep_for(dim: int) -> np.ndarray:
     """The transfer sweep the paper uses for ``dim`` objectives: :func:`transfer_sweep` for two,
     :func:`projection_sweep` for three (Tables 3 and 6)."""

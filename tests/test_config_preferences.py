@@ -89,3 +89,33 @@ def test_projection_sweep_is_figure_10s():
     assert sweep_for(2).shape == (19, 2) and sweep_for(3).shape == (21, 3)
     with pytest.raises(ValueError):
         sweep_for(5)
+
+
+def test_sweep_edges_split_figure_10s_sweep_into_its_three_panels():
+    from moirl_lite.preferences import sweep_edges
+
+    edges = sweep_edges(projection_sweep())
+    assert [dims for _, dims in edges] == [(0, 1), (1, 2), (0, 2)]
+    assert [rows.tolist() for rows, _ in edges] == [list(range(0, 7)), list(range(7, 14)), list(range(14, 21))]
+    (rows, dims), = sweep_edges(transfer_sweep())  # two objectives: one edge, all 19 rows
+    assert dims == (0, 1) and len(rows) == 19
+    with pytest.raises(ValueError, match="exactly two objectives"):
+        sweep_edges([[0.6, 0.2, 0.2], [0.4, 0.3, 0.3]])  # weight moves from one objective to two
+
+
+def test_plot_projections_draws_each_edges_two_moving_objectives():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from moirl_lite.plotting import plot_projections
+
+    W = projection_sweep()
+    points = np.random.default_rng(0).normal(size=(21, 3))
+    axes = plot_projections(points, W, objective_names=["x", "h", "c"])
+    for ax, rows, (i, j) in zip(axes, (range(0, 7), range(7, 14), range(14, 21)), ((0, 1), (1, 2), (0, 2))):
+        x, y = ax.lines[0].get_data()
+        np.testing.assert_allclose(x, points[list(rows), i])
+        np.testing.assert_allclose(y, points[list(rows), j])
+    assert axes[1].get_xlabel() == "h return" and axes[1].get_ylabel() == "c return"
+    with pytest.raises(ValueError, match="return vectors"):
+        plot_projections(points[:20], W)
