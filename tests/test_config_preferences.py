@@ -96,7 +96,7 @@ def test_sweep_edges_split_figure_10s_sweep_into_its_three_panels():
 
     edges = sweep_edges(projection_sweep())
     assert [dims for _, dims in edges] == [(0, 1), (1, 2), (0, 2)]
-    assert [rows.tolist() for rows, _ in edges] == [list(range(0, 7)), list(range(7, 14)), list(range(14, 21))]
+    assert [rows.tolist() for rows, _ in edges] == [list(range(7)), list(range(7, 14)), list(range(14, 21))]
     (rows, dims), = sweep_edges(transfer_sweep())  # two objectives: one edge, all 19 rows
     assert dims == (0, 1) and len(rows) == 19
     with pytest.raises(ValueError, match="exactly two objectives"):
@@ -112,7 +112,7 @@ def test_plot_projections_draws_each_edges_two_moving_objectives():
     W = projection_sweep()
     points = np.random.default_rng(0).normal(size=(21, 3))
     axes = plot_projections(points, W, objective_names=["x", "h", "c"])
-    for ax, rows, (i, j) in zip(axes, (range(0, 7), range(7, 14), range(14, 21)), ((0, 1), (1, 2), (0, 2))):
+    for ax, rows, (i, j) in zip(axes, (range(7), range(7, 14), range(14, 21)), ((0, 1), (1, 2), (0, 2))):
         x, y = ax.lines[0].get_data()
         np.testing.assert_allclose(x, points[list(rows), i])
         np.testing.assert_allclose(y, points[list(rows), j])
