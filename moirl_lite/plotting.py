@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
+from .preferences import sweep_edges
+
 FIGSIZE = (6.4, 4.0)
 PALETTE = ("#1b6ca8", "#d1495b", "#2e933c", "#edae49", "#6a4c93", "#00798c", "#7f7f7f")
 
@@ -132,12 +134,10 @@ def plot_projections(points, prefs, axes=None, objective_names: Sequence[str] | 
 
     ``points`` holds one return vector per preference of ``prefs``. Returns the axes. Taught in Chapter 6.
     """
-    from .preferences import sweep_edges
-
     P = np.asarray(points, dtype=float)
-    edges = sweep_edges(prefs)
     if P.shape[0] != len(np.asarray(prefs)):
         raise ValueError(f"{P.shape[0]} return vectors for {len(np.asarray(prefs))} preferences.")
+    edges = sweep_edges(prefs)
     if axes is None:
         _, axes = plt.subplots(1, len(edges), figsize=(4.2 * len(edges), 3.6))
     axes = np.atleast_1d(axes)

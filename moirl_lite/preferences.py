@@ -96,12 +96,15 @@ def sweep_edges(prefs) -> list[tuple[np.ndarray, tuple[int, int]]]:
     W = validate_preferences(prefs)
     edges, start = [], 0
     while start < len(W):
-        end = start + 1
-        while end < len(W) and np.array_equal(np.isclose(W[end], W[start]), np.isclose(W[start + 1], W[start])):
+        if start + 1 == len(W):
+            raise ValueError(f"Row {start} of the sweep is an edge of one preference.")
+        fixed = np.isclose(W[start + 1], W[start])  # the objectives this edge leaves alone
+        moving = np.flatnonzero(~fixed)
+        if len(moving) != 2:
+            raise ValueError(f"Rows {start} and {start + 1} of the sweep do not move weight between exactly two objectives.")
+        end = start + 2
+        while end < len(W) and np.array_equal(np.isclose(W[end], W[start]), fixed):
             end += 1
-        moving = np.flatnonzero(~np.isclose(W[min(start + 1, end - 1)], W[start]))
-        if end - start < 2 or len(moving) != 2:
-            raise ValueError(f"Rows {start}..{end - 1} of the sweep do not move weight between exactly two objectives.")
         edges.append((np.arange(start, end), (int(moving[0]), int(moving[1]))))
         start = end
     return edges

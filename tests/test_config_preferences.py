@@ -101,6 +101,8 @@ def test_sweep_edges_split_figure_10s_sweep_into_its_three_panels():
     assert dims == (0, 1) and len(rows) == 19
     with pytest.raises(ValueError, match="exactly two objectives"):
         sweep_edges([[0.6, 0.2, 0.2], [0.4, 0.3, 0.3]])  # weight moves from one objective to two
+    with pytest.raises(ValueError, match="one preference"):
+        sweep_edges(np.vstack([projection_sweep(), [[0.5, 0.4, 0.1]]]))
 
 
 def test_plot_projections_draws_each_edges_two_moving_objectives():
