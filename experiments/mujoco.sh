@@ -25,7 +25,7 @@ declare -A PREFS=([halfcheetah]="0.9,0.1;0.5,0.5;0.1,0.9" [walker]="0.9,0.1;0.5,
 declare -A LOSS=([halfcheetah]=value [walker]=v0 [hopper]=v0)  # IQ-Learn's choice per task
 
 mkdir -p runs/mujoco
-jobs=runs/mujoco/learners.txt
+jobs=runs/mujoco/learners${DRY:+.dry}.txt  # a dry run must not truncate the list a live run is reading
 : > "$jobs"
 for env in $ENVS; do
   D=data/mujoco/$env R=results/mujoco/$env RUNS=runs/mujoco/$env

@@ -28,7 +28,8 @@ declare -A EXPERT=([halfcheetah]="--config configs/mujoco/expert.json"
                    [humanoid]="--config configs/mujoco/expert_legged.json --keep-best")
 
 mkdir -p runs/mujoco
-: > runs/mujoco/experts.txt
+jobs=runs/mujoco/experts${DRY:+.dry}.txt  # a dry run must not truncate the list a live run is reading
+: > "$jobs"
 for env in $ENVS; do
   D=data/mujoco/$env R=results/mujoco/$env
   mkdir -p "$D" "$R"
@@ -36,12 +37,12 @@ for env in $ENVS; do
   for pref in ${PREFS[$env]}; do
     [ -f "$D/expert_$i.pt" ] || echo "$CLI train-expert ${EXPERT[$env]} --env-id ${ENV_ID[$env]} \
 --preference $pref --seed $i --no-progress --run-dir runs/mujoco/$env/expert_$i --out $D/expert_$i.pt \
---results $R/expert_$i.json" >> runs/mujoco/experts.txt
+--results $R/expert_$i.json" >> "$jobs"
     i=$((i + 1))
   done
 done
-[ -n "${DRY:-}" ] && { cat runs/mujoco/experts.txt; exit 0; }  # DRY=1: print the command lines only
-xargs -d '\n' -P "$JOBS" -I{} bash -c '{}' < runs/mujoco/experts.txt
+[ -n "${DRY:-}" ] && { cat "$jobs"; exit 0; }  # DRY=1: print the command lines only
+xargs -d '\n' -P "$JOBS" -I{} bash -c '{}' < "$jobs"
 
 for env in $ENVS; do
   D=data/mujoco/$env R=results/mujoco/$env
