@@ -134,9 +134,9 @@ def plot_projections(points, prefs, axes=None, objective_names: Sequence[str] | 
 
     ``points`` holds one return vector per preference of ``prefs``. Returns the axes. Taught in Chapter 6.
     """
-    P = np.asarray(points, dtype=float)
-    if P.shape[0] != len(np.asarray(prefs)):
-        raise ValueError(f"{P.shape[0]} return vectors for {len(np.asarray(prefs))} preferences.")
+    P, n = np.asarray(points, dtype=float), len(np.asarray(prefs))
+    if P.shape[0] != n:
+        raise ValueError(f"{P.shape[0]} return vectors for {n} preferences.")
     edges = sweep_edges(prefs)
     if axes is None:
         _, axes = plt.subplots(1, len(edges), figsize=(4.2 * len(edges), 3.6))
