@@ -24,6 +24,7 @@ import torch
 from tqdm import tqdm
 
 from .agents import BC, MOIQ, SAC, Batch, ReplayBuffer
+from .agents.buffer import preference_rows
 from .agents.posterior import PreferenceAnnotator
 from .demos import Demonstrations
 from .envs.preference import PreferenceEnv, make_env
@@ -167,15 +168,20 @@ def expert_batch_source(demos: Demonstrations, preferences, episode_labels=None)
                  t(demos.terminated), torch.as_tensor(pref, dtype=torch.long))
 
 
-def sample_balanced(source: Batch, batch_size: int, n_prefs: int, generator: torch.Generator) -> Batch:
-    """``batch_size`` rows with (as nearly as possible) equal numbers from each preference."""
+def sample_balanced(source: Batch, batch_size: int, n_prefs: int, generator: torch.Generator,
+                    rows: list[torch.Tensor] | None = None) -> Batch:
+    """``batch_size`` rows with (as nearly as possible) equal numbers from each preference.
+
+    ``rows`` are ``source``'s row indices per preference (:func:`~moirl_lite.agents.buffer.preference_rows`),
+    when the caller already has them; the draw is the same either way.
+    """
+    rows = preference_rows(source.pref, n_prefs) if rows is None else rows
     idx = []
-    for j in range(n_prefs):
-        rows = torch.nonzero(source.pref == j).flatten()
-        if len(rows) == 0:
+    for j, own in enumerate(rows):
+        if len(own) == 0:
             continue
         k = batch_size // n_prefs + (1 if j < batch_size % n_prefs else 0)
-        idx.append(rows[torch.randint(len(rows), (k,), generator=generator)])
+        idx.append(own[torch.randint(len(own), (k,), generator=generator)])
     idx = torch.cat(idx)
     return Batch(**{k: getattr(source, k)[idx] for k in Batch.__dataclass_fields__})
 
@@ -230,7 +236,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     # Built after IQ's demonstrations are chosen (its inputs are standardized by them) and before the
     # annotator, whose network would otherwise take the agent's draws from the torch generator.
     agent = build_agent(config, env.observation_space, env.action_space, demos)
-    expert, annotator, unlabelled = None, None, None
+    expert, annotator, unlabelled, unlabelled_index = None, None, None, None
     if config.algo != "sac":
         if config.algo == "moiq_pa":
             annotator = PreferenceAnnotator(demos, W, config.window, config.hidden, config.posterior_lr,
@@ -239,19 +245,22 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             expert = expert_batch_source(annotator.labelled, W)
         else:
             expert = expert_batch_source(demos, W)
+        expert_index = preference_rows(expert.pref, n)
 
-    def relabel():  # the unannotated demonstrations' rows, labelled with the posterior's ω̂
-        return expert_batch_source(annotator.unlabelled, W, annotator.predicted) \
-            if annotator is not None and annotator.unlabelled is not None else None
+    def relabel():  # the unannotated demonstrations' rows, labelled with the posterior's ω̂, and their rows per ω
+        if annotator is None or annotator.unlabelled is None:
+            return None, None
+        batch = expert_batch_source(annotator.unlabelled, W, annotator.predicted)
+        return batch, preference_rows(batch.pref, n)
 
     def expert_rows():  # Eq. 8's two halves: annotated (ρ_LE) and posterior-labelled (ρ_e) rows
         if unlabelled is None:
-            return sample_balanced(expert, config.batch_size, n, sampler)
+            return sample_balanced(expert, config.batch_size, n, sampler, expert_index)
         if config.expert_mix == "pooled":
             return sample_balanced(Batch.cat(expert, unlabelled), config.batch_size, n, sampler)
         half = config.batch_size // 2
-        return Batch.cat(sample_balanced(expert, half, n, sampler),
-                         sample_balanced(unlabelled, config.batch_size - half, n, sampler))
+        return Batch.cat(sample_balanced(expert, half, n, sampler, expert_index),
+                         sample_balanced(unlabelled, config.batch_size - half, n, sampler, unlabelled_index))
     buffer = ReplayBuffer(min(config.buffer_size, config.steps), env.observation_space.shape[0],
                           env.action_space.shape[0], env.reward_dim)
     history, losses, step, episode, resumed_from = [], [], 0, 0, None
@@ -300,7 +309,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
         if resumed_from is None:
             for _ in range(config.posterior_pretrain):  # P̂ starts from the annotated demonstrations alone
                 annotator.update(sampler)
-        unlabelled = relabel()
+        unlabelled, unlabelled_index = relabel()
 
     bar = tqdm(total=config.steps, initial=step, disable=not progress, desc=config.algo, unit="step")
     steps_this_call, last_ckpt = 0, step
@@ -319,7 +328,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             episode += 1
         info = {}
         if config.algo == "bc":
-            info = agent.update(sample_balanced(expert, config.batch_size, n, sampler))
+            info = agent.update(sample_balanced(expert, config.batch_size, n, sampler, expert_index))
             done = False
         else:
             if step < config.warmup:
@@ -338,14 +347,14 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
                     annotator.add_agent_episode(episode_obs, episode_act, pref)
                 if episode % config.posterior_every == 0:
                     annotator.update(sampler)
-                    unlabelled = relabel()
+                    unlabelled, unlabelled_index = relabel()
             if done:
                 episode_obs, episode_act = [], []
             if step >= config.warmup:
                 if config.algo == "sac":
                     info = agent.update(buffer.sample(config.batch_size, sampler))
                 else:  # Eq. 8 is a sum of one objective per preference: each gets its share of ρ_π too
-                    policy = sample_balanced(buffer.contents(), config.batch_size, n, sampler)
+                    policy = sample_balanced(buffer.contents(), config.batch_size, n, sampler, buffer.preference_rows(n))
                     info = agent.update(expert_rows(), policy)
         step += 1
         steps_this_call += 1

@@ -7,10 +7,11 @@ import pytest
 import torch
 
 from moirl_lite import annotation
-from moirl_lite.agents import MOIQ, Batch, consensus_penalty, inverse_soft_bellman
+from moirl_lite.agents import MOIQ, Batch, ReplayBuffer, consensus_penalty, inverse_soft_bellman
+from moirl_lite.agents.buffer import preference_rows
 from moirl_lite.demos import collect_demonstrations, concatenate
 from moirl_lite.envs.continuous_dst import ENV_ID
-from moirl_lite.train import TrainConfig, TrainingDiverged, train
+from moirl_lite.train import TrainConfig, TrainingDiverged, sample_balanced, train
 
 PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
 
@@ -172,6 +173,34 @@ def small(algo="moiq", **kw):
 
 def params(agent):
     return torch.cat([p.detach().flatten() for p in agent.actor.parameters()])
+
+
+def test_buffer_keeps_each_preferences_rows_as_a_scan_finds_them():
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(50, 2, 1, 2)
+
+    def add(k):
+        for _ in range(k):
+            buf.add(rng.normal(size=2), rng.normal(size=1), rng.normal(size=2), rng.normal(size=2), False,
+                    int(rng.integers(3)))
+
+    def same_as_scan():
+        kept, scanned = buf.preference_rows(3), preference_rows(buf.contents().pref, 3)
+        return all(torch.equal(a, b) for a, b in zip(kept, scanned))
+
+    add(30)
+    assert same_as_scan() and sum(map(len, buf.preference_rows(3))) == 30
+    restored = ReplayBuffer(50, 2, 1, 2)
+    restored.load_state_dict(buf.state_dict())
+    buf = restored  # a loaded buffer rebuilds its lists once, then extends them
+    add(15)
+    assert same_as_scan()
+    add(20)  # wraps: old rows are overwritten
+    assert buf.size == 50 and buf.pos == 15 and same_as_scan()
+    g1, g2 = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
+    a = sample_balanced(buf.contents(), 31, 3, g1, buf.preference_rows(3))
+    b = sample_balanced(buf.contents(), 31, 3, g2)
+    assert torch.equal(a.obs, b.obs) and torch.bincount(a.pref, minlength=3).tolist() == [11, 10, 10]
 
 
 @pytest.mark.parametrize("algo", ["moiq", "sac", "bc"])

@@ -26,8 +26,17 @@ class Batch:
         return Batch(**{f.name: torch.cat([getattr(b, f.name) for b in batches]) for f in fields(Batch)})
 
 
+def preference_rows(pref: torch.Tensor, n_prefs: int) -> list[torch.Tensor]:
+    """The row indices of each preference 0..n−1, ascending (``torch.nonzero(pref == j)``)."""
+    return [torch.nonzero(pref == j).flatten() for j in range(n_prefs)]
+
+
 class ReplayBuffer:
-    """A ring buffer of transitions; ``sample`` draws uniformly with a torch generator (reproducible)."""
+    """A ring buffer of transitions; ``sample`` draws uniformly with a torch generator (reproducible).
+
+    Until it wraps, the buffer also keeps each preference's row indices as rows arrive, so that
+    :meth:`preference_rows` costs nothing instead of a scan of every row per training step.
+    """
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, reward_dim: int):
         self.capacity = capacity
@@ -41,8 +50,14 @@ class ReplayBuffer:
         }
         self.size = 0
         self.pos = 0
+        self._rows: dict[int, torch.Tensor] | None = {}  # preference -> its row indices (first _count[j] valid)
+        self._count: dict[int, int] = {}
 
     def add(self, obs, act, reward, next_obs, done: bool, pref: int) -> None:
+        if self._rows is not None and self.pos == self.size:  # appending keeps every row list ascending
+            self._append_row(int(pref), self.pos)
+        else:  # overwriting an old row: the lists are rebuilt when asked for
+            self._rows = None
         for key, value in (("obs", obs), ("act", act), ("reward", reward), ("next_obs", next_obs)):
             self.data[key][self.pos] = torch.as_tensor(value, dtype=torch.float32)
         self.data["done"][self.pos] = float(done)
@@ -56,6 +71,25 @@ class ReplayBuffer:
         idx = torch.randint(self.size, (batch_size,), generator=generator)
         return Batch(**{k: v[idx] for k, v in self.data.items()})
 
+    def _append_row(self, pref: int, row: int) -> None:
+        if pref not in self._rows:
+            self._rows[pref], self._count[pref] = torch.empty(self.capacity, dtype=torch.long), 0
+        self._rows[pref][self._count[pref]] = row
+        self._count[pref] += 1
+
+    def preference_rows(self, n_prefs: int) -> list[torch.Tensor]:
+        """:func:`preference_rows` of the stored rows (views of the kept lists while the buffer has not wrapped)."""
+        if self._rows is None:
+            rows = preference_rows(self.data["pref"][: self.size], n_prefs)
+            if self.pos == self.size:  # not wrapped (e.g. just loaded): keep them and extend them from here
+                self._rows, self._count = {}, {}
+                for j, r in enumerate(rows):
+                    self._rows[j], self._count[j] = torch.empty(self.capacity, dtype=torch.long), len(r)
+                    self._rows[j][: len(r)] = r
+            return rows
+        empty = torch.empty(0, dtype=torch.long)
+        return [self._rows[j][: self._count[j]] if j in self._rows else empty for j in range(n_prefs)]
+
     def contents(self) -> Batch:
         """Every stored transition as one :class:`Batch` (views, not copies)."""
         return Batch(**{k: v[: self.size] for k, v in self.data.items()})
@@ -67,3 +101,4 @@ class ReplayBuffer:
         for k, v in state["data"].items():
             self.data[k][: len(v)] = v
         self.size, self.pos = int(state["size"]), int(state["pos"])
+        self._rows = None  # rebuilt from the loaded rows when first asked for
