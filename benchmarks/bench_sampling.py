@@ -12,9 +12,9 @@ Both draws give the same rows (tests/test_agents.py). Ratios are what to read.
 from __future__ import annotations
 
 import argparse
-import time
 
 import torch
+from bench_moiq import per_update as per_call  # the same warm-up-then-time loop; scripts run from benchmarks/
 
 from moirl_lite.agents import MOIQ, ReplayBuffer
 from moirl_lite.agents.buffer import preference_rows
@@ -22,15 +22,6 @@ from moirl_lite.train import sample_balanced
 
 PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
 OBS, ACT = 17, 6
-
-
-def per_call(fn, repeats: int) -> float:
-    for _ in range(5):
-        fn()
-    start = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - start) / repeats
 
 
 def filled(size: int) -> ReplayBuffer:
