@@ -2,7 +2,9 @@
 # Chapter 6's learners on the demonstrations of experiments/mujoco_experts.sh (run that first):
 #   MOIQ (beta = 5 and 0), MOIQ-PA in the low-annotation regime, IQ-Learn per preference and BC,
 #   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all five);
-#   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps).
+#   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps);
+#   ALGOS=moiq_300k continues each seed's finished 100k MOIQ run (beta = 5) to 300k steps, in its own run
+#   directory and results file (the budget check of Chapter 6.4; run ALGOS=moiq first).
 # Budget (configs/mujoco/*.json): 100k environment steps per run, 128x128 networks; IQ-Learn gets 100k per
 # preference (n times MOIQ's interactions, as in the paper; IQ-Learn's own HalfCheetah budget is 500k).
 # With raw observations 100k steps were too few on Mo-HalfCheetah (results/mujoco/halfcheetah/raw_obs/);
@@ -42,6 +44,11 @@ for env in $ENVS; do
                 --preferences "'${PREFS[$env]}'" --actor-out "$D/moiq_beta5_seed$seed.pt" ;;
         moiq_rawobs) add moiq_rawobs_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 --obs-norm box \
                 --steps 60000 --preferences "'${PREFS[$env]}'" --no-sweep ;;  # the ablation of Chapter 6.3
+        moiq_300k) long=moiq_beta5_300k_seed$seed  # starts from a copy of the 100k run's final checkpoint
+            [ -f "$R/$long.json" ] || echo "mkdir -p $RUNS/$long && { [ -f $RUNS/$long/checkpoint.pt ] || \
+cp $RUNS/moiq_beta5_seed$seed/checkpoint.pt $RUNS/$long/; } && $CLI train --algo moiq --config configs/mujoco/moiq.json \
+--beta 5 --steps 300000 --preferences '${PREFS[$env]}' $common --seed $seed --run-dir $RUNS/$long --results $R/$long.json" \
+              >> "$jobs" ;;
         moiq_beta0) add moiq_beta0_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 0 \
                 --preferences "'${PREFS[$env]}'" ;;
         moiq_pa) add moiq_pa_low_seed$seed --algo moiq_pa --config configs/mujoco/moiq_pa.json --regime low \
