@@ -34,9 +34,9 @@ for env in $ENVS; do
   mkdir -p "$R"
   common="--env-id ${ENV_ID[$env]} --iq-loss ${LOSS[$env]} --demos $D/demos.npz --no-progress"
   for seed in $SEEDS; do
-    add() {  # name, then the rest of the command line
+    add() {  # name, then the rest of the command line; $pre, if set, runs first in the same job
       local name=$1; shift
-      [ -f "$R/$name.json" ] || echo "$CLI train $* $common --seed $seed --run-dir $RUNS/$name --results $R/$name.json" >> "$jobs"
+      [ -f "$R/$name.json" ] || echo "${pre:-}$CLI train $* $common --seed $seed --run-dir $RUNS/$name --results $R/$name.json" >> "$jobs"
     }
     for algo in $ALGOS; do
       case $algo in
@@ -45,10 +45,8 @@ for env in $ENVS; do
         moiq_rawobs) add moiq_rawobs_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 --obs-norm box \
                 --steps 60000 --preferences "'${PREFS[$env]}'" --no-sweep ;;  # the ablation of Chapter 6.3
         moiq_300k) long=moiq_beta5_300k_seed$seed  # starts from a copy of the 100k run's final checkpoint
-            [ -f "$R/$long.json" ] || echo "mkdir -p $RUNS/$long && { [ -f $RUNS/$long/checkpoint.pt ] || \
-cp $RUNS/moiq_beta5_seed$seed/checkpoint.pt $RUNS/$long/; } && $CLI train --algo moiq --config configs/mujoco/moiq.json \
---beta 5 --steps 300000 --preferences '${PREFS[$env]}' $common --seed $seed --run-dir $RUNS/$long --results $R/$long.json" \
-              >> "$jobs" ;;
+            pre="mkdir -p $RUNS/$long && { [ -f $RUNS/$long/checkpoint.pt ] || cp $RUNS/moiq_beta5_seed$seed/checkpoint.pt $RUNS/$long/; } && " \
+              add $long --algo moiq --config configs/mujoco/moiq.json --beta 5 --steps 300000 --preferences "'${PREFS[$env]}'" ;;
         moiq_beta0) add moiq_beta0_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 0 \
                 --preferences "'${PREFS[$env]}'" ;;
         moiq_pa) add moiq_pa_low_seed$seed --algo moiq_pa --config configs/mujoco/moiq_pa.json --regime low \
