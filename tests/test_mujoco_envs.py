@@ -180,11 +180,22 @@ def test_mujoco_warnings_become_python_warnings_except_gymnasiums_deprecated_att
     assert len(caught) == 1 and "QACC" in str(caught[0].message)
 
 
+@pytest.fixture
+def one_torch_thread():
+    """Batch-1 forward passes run fastest on one thread; the test suite's setting is restored afterwards."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 SHIPPED = [name for name in LOCOMOTION if (project_root() / f"data/mujoco/{name}/demos.npz").exists()]
 
 
 @pytest.mark.parametrize("name", SHIPPED)
-def test_shipped_experts_reproduce_their_demonstrations(name):
+def test_shipped_experts_reproduce_their_demonstrations(name, one_torch_thread):
     """data/mujoco/<task>: 10 demonstrations per training preference, labelled, and each expert's first
     demonstration is what its actor does from the same reset seed (collect --deterministic --seed 0)."""
     from moirl_lite.demos import Demonstrations
@@ -202,6 +213,30 @@ def test_shipped_experts_reproduce_their_demonstrations(name):
         assert meta["env_id"] == env_id and np.allclose(meta["preferences"], [w])
         again = rollout(actor_policy(actor, deterministic=True), env_id, w, episodes=1, seed=1000 * i)
         assert np.allclose(again.vector_returns[0], R[mine[0]], rtol=1e-4, atol=1e-2)
+
+
+LEARNERS = sorted(p.relative_to(project_root() / "data/mujoco")
+                  for p in (project_root() / "data/mujoco").glob("*/moiq_*.pt"))
+
+
+@pytest.mark.parametrize("network", LEARNERS, ids=str)
+def test_shipped_learner_networks_reproduce_their_held_out_scores(network, one_torch_thread):
+    """data/mujoco/<task>/moiq_*.pt is the --actor-out of results/mujoco/<task>/<same name>.json: that run's
+    command wrote it, and its 10 held-out episodes per preference (reset seeds from TEST_SEED) give the
+    results file's test returns and lengths again (Chapter 6's Table 5 reads them)."""
+    from moirl_lite.evaluate import actor_policy, evaluate, summarize
+    from moirl_lite.experiment import TEST_SEED, read_runs
+    from moirl_lite.nets import load_actor
+
+    (run,) = read_runs(f"mujoco/{network.with_suffix('.json')}")
+    command = run["provenance"]["command"]
+    assert command[command.index("--actor-out") + 1] == f"data/mujoco/{network}"
+    actor, meta = load_actor(project_root() / "data/mujoco" / network)
+    test = run["results"]["test"]
+    assert meta["env_id"] == run["provenance"]["config"]["env_id"]
+    again = summarize(evaluate(actor_policy(actor), meta["env_id"], test["preferences"], test["episodes"], seed=TEST_SEED))
+    assert np.allclose(again["length"], test["length"])
+    assert np.allclose(again["vector_return"], test["vector_return"], rtol=1e-4, atol=1e-2)
 
 
 def test_record_frames_follows_a_runner_with_the_tracking_camera():
