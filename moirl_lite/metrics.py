@@ -211,11 +211,14 @@ def iqm(scores) -> float:
 
 def iqm_interval(scores, reps: int = 2000, confidence: float = 0.95, seed: int = 0) -> tuple[float, float]:
     """A stratified-bootstrap confidence interval of :func:`iqm` over runs (rows of ``scores``, shaped
-    runs × tasks), with rliable's ``get_interval_estimates``. Chapter 6."""
+    runs × tasks), with rliable's ``get_interval_estimates``. Needs at least two runs: one run has no
+    spread to resample, and its interval would have zero width. Chapter 6."""
     from rliable import library
     from rliable import metrics as rly_metrics
 
     scores = np.atleast_2d(np.asarray(scores, dtype=float))
+    if scores.shape[0] < 2:  # every resample of one run is that run: a zero-width interval that means nothing
+        raise ValueError(f"A bootstrap over runs needs at least 2 runs (rows); got {scores.shape[0]}.")
     np.random.seed(seed)  # rliable draws from NumPy's global generator
     _, ci = library.get_interval_estimates({"x": scores}, lambda s: np.array([rly_metrics.aggregate_iqm(s)]),
                                            reps=reps, confidence_interval_size=confidence)

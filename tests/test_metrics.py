@@ -106,5 +106,7 @@ def test_iqm_known_answers_and_rliable():
     x = rng.uniform(size=(5, 3))
     lo, hi = iqm_interval(x, reps=500)
     assert lo <= iqm(x) <= hi and hi - lo > 0
+    with pytest.raises(ValueError, match="at least 2 runs"):
+        iqm_interval(x[:1])  # one run: no spread to resample
     with pytest.raises(ValueError):
         iqm([])
