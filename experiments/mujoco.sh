@@ -9,7 +9,7 @@
 # preference (n times MOIQ's interactions, as in the paper; IQ-Learn's own HalfCheetah budget is 500k).
 # With raw observations 100k steps were too few on Mo-HalfCheetah (results/mujoco/halfcheetah/raw_obs/);
 # with standardized ones ("obs_norm": "demos") MOIQ runs on every preference by then.
-# About 30 min per MOIQ run (IQ-Learn: 17 min per preference) on one core here, two side by side. A finished shorter run is continued, not restarted.
+# About 20 to 30 min per MOIQ run (IQ-Learn: 12 to 17 min per preference) on one core here, two side by side. A finished shorter run is continued, not restarted.
 # Writes results/mujoco/<env>/ (one JSON per run, with provenance) and the best MOIQ actors to data/mujoco/<env>/.
 # Resumable: a run whose results file exists is skipped, and a killed training resumes from runs/mujoco/.
 # DRY=1 prints the command lines instead. Usage: ENVS=halfcheetah SEEDS="0 1 2" ALGOS="moiq" JOBS=2 bash experiments/mujoco.sh
