@@ -1,4 +1,5 @@
-"""``python -m moirl_lite``: train experts, collect demonstrations, train MOIQ / IQ / BC, evaluate, sweep.
+"""``python -m moirl_lite``: train experts, collect demonstrations, train MOIQ / IQ / BC, evaluate, sweep,
+measure disentanglement.
 
 Every command writes a results file (JSON) with provenance: the command line, the full config,
 the seed, the git commit, the wall time, the machine and library versions. Training commands
@@ -28,15 +29,14 @@ from . import annotation
 from .demos import Demonstrations
 from .evaluate import actor_policy
 from .experiment import (
+    actor_disentanglement,
     actor_meta,
     best_network,
     collect_from_experts,
-    disentanglement,
     learn_from_demos,
     save_trained_actor,
     score_policy,
     sweep_policy,
-    train_classifier,
 )
 from .nets import load_actor, save_actor
 from .provenance import git_commit, provenance, write_results
@@ -128,14 +128,24 @@ def cmd_train(args) -> dict:
                                    test_episodes=args.test_episodes)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
     if args.disentangle:  # Table 1: NMI/ENT of the best network's sampled episodes, classified by a net fitted to all demos
-        classifier = train_classifier(all_demos, true_prefs, seed=config.seed)
-        torch.manual_seed(config.seed)  # the policy is sampled, as the demonstrations were: 100 different episodes
-        out["disentanglement"] = disentanglement(actor_policy(best_network(result), deterministic=False), classifier,
-                                                 config.env_id, config.preferences, episodes=args.disentangle)
+        out["disentanglement"] = actor_disentanglement(best_network(result), all_demos, config.preferences, true_prefs,
+                                                       args.disentangle, seed=config.seed)
     if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
         Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
         save_actor(best_network(result), args.actor_out, actor_meta(config))
     return {"config": {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}, "results": out}
+
+
+def cmd_disentangle(args) -> dict:
+    actor, meta = load_actor(args.actor)
+    demos = Demonstrations.load(args.demos, env_id=meta["env_id"])
+    prefs = _preferences(args.preferences) if args.preferences else meta["preferences"]
+    true_prefs = _preferences(args.true_preferences) if args.true_preferences else prefs
+    seed = meta["seed"] if args.seed is None else args.seed
+    out = actor_disentanglement(actor, demos, prefs, true_prefs, args.episodes, seed, args.policy == "mean")
+    return {"config": {"actor": args.actor, "demos": args.demos, "episodes": args.episodes, "policy": args.policy,
+                       "preferences": prefs, "true_preferences": true_prefs, "seed": seed, "meta": meta},
+            "results": {"disentanglement": out}}
 
 
 def cmd_evaluate(args) -> dict:
@@ -210,6 +220,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-paths", dest="keep_paths", action="store_true",
                    help="store one evaluation episode's observations per preference (small envs only)")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("disentangle", help="NMI/ENT of a saved actor (Table 1; Chapter 5)")
+    p.add_argument("--actor", required=True)
+    p.add_argument("--demos", required=True, help="the classifier is fitted to all of them, with true preferences")
+    p.add_argument("--episodes", type=int, default=100, help="episodes per preference")
+    p.add_argument("--policy", choices=["sampled", "mean"], default="sampled",
+                   help="sample the stochastic policy (as train --disentangle does) or play its mean action")
+    p.add_argument("--preferences", help="what the actor is told (default: its training preferences)")
+    p.add_argument("--true-preferences", dest="true_preferences",
+                   help="the demonstrators' preferences, in the same order (default: --preferences)")
+    p.add_argument("--seed", type=int, help="classifier and sampling seed (default: the actor's training seed)")
+    p.set_defaults(func=cmd_disentangle)
 
     p = sub.add_parser("evaluate", help="score a saved actor: returns, normalized return, transfer sweep")
     p.add_argument("--actor", required=True)

@@ -221,3 +221,21 @@ def disentanglement(policy, classifier, env_id: str, preferences, episodes: int 
     pred = predict_trajectories(classifier, rolls.obs, rolls.act, rolls.lengths, window).argmax(1)
     return {"nmi": nmi(truth, pred), "ent": average_entropy(truth, pred, len(preferences)),
             "confusion": confusion_matrix(truth, pred, len(preferences)).tolist()}
+
+
+def actor_disentanglement(actor, demos: Demonstrations, preferences, true_preferences=None, episodes: int = 100,
+                          seed: int = 0, deterministic: bool = False) -> dict:
+    """Table 1 for a trained actor: fit the evaluation classifier to *all* of ``demos`` with their true
+    preferences (:func:`train_classifier`, seeded by ``seed``), then :func:`disentanglement` of the actor's
+    episodes under ``preferences`` (the labels it was trained with: Table 4's wrong ones under ``noisy``).
+
+    ``deterministic=False`` samples the stochastic policy (torch seeded by ``seed``, so a call repeats);
+    ``True`` plays its mean action, the policy whose returns Table 2 and our ``best`` scores report. On a
+    world with a fixed start, such as continuous DST, the mean action plays one episode per preference, so
+    NMI then asks only whether the preferences' paths are classified as their own experts'. Chapter 5.
+    """
+    classifier = train_classifier(demos, preferences if true_preferences is None else true_preferences, seed=seed)
+    torch.manual_seed(seed)
+    out = disentanglement(actor_policy(actor, deterministic=deterministic), classifier, demos.env_id, preferences,
+                          episodes=episodes)
+    return {**out, "policy": "mean action" if deterministic else "sampled", "episodes": episodes}

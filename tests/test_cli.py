@@ -76,7 +76,8 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     concatenate(*[collect_demonstrations(scripted, ENV_ID, w, 10, seed=i) for i, w in enumerate(prefs)]
                 ).save(tmp_path / "d.npz")
     main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "noisy",
-          "--window", "10", "--disentangle", "3", "--no-sweep", "--results", str(tmp_path / "pa.json")])
+          "--window", "10", "--disentangle", "3", "--no-sweep", "--actor-out", str(tmp_path / "pa.pt"),
+          "--results", str(tmp_path / "pa.json")])
     out = read_results(tmp_path / "pa.json")
     res, config = out["results"], out["provenance"]["config"]
     assert config["preferences"] == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
@@ -88,6 +89,18 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     np.testing.assert_allclose(best["scalar_return"], (R * W).sum(1), atol=1e-9)
     assert 0.0 <= res["disentanglement"]["nmi"] <= 1.0
     assert np.asarray(res["disentanglement"]["confusion"]).sum() == 3 * 3
+    # the saved best network measured again from the file: the same sampled episodes and classifier
+    true = "0.9,0.1;0.5,0.5;0.1,0.9"
+    main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
+          "--true-preferences", true, "--results", str(tmp_path / "again.json")])
+    again = read_results(tmp_path / "again.json")["results"]["disentanglement"]
+    assert again == res["disentanglement"] and again["policy"] == "sampled"
+    main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
+          "--true-preferences", true, "--policy", "mean", "--results", str(tmp_path / "mean.json")])
+    mean = read_results(tmp_path / "mean.json")
+    assert mean["provenance"]["config"]["preferences"] == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
+    C = np.asarray(mean["results"]["disentanglement"]["confusion"])
+    assert C.sum() == 9 and ((C > 0).sum(1) == 1).all()  # fixed start, mean action: one episode thrice
     with pytest.raises(ValueError, match="regime"):
         main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "lots"])
 
