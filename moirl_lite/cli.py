@@ -141,6 +141,9 @@ def cmd_disentangle(args) -> dict:
     demos = Demonstrations.load(args.demos, env_id=meta["env_id"])
     prefs = _preferences(args.preferences) if args.preferences else meta["preferences"]
     true_prefs = _preferences(args.true_preferences) if args.true_preferences else prefs
+    if len(true_prefs) != len(prefs):
+        raise ValueError(f"--true-preferences names {len(true_prefs)} preferences for the actor's {len(prefs)}; "
+                         "give one demonstrator preference per preference the actor is told, in the same order.")
     seed = meta["seed"] if args.seed is None else args.seed
     out = actor_disentanglement(actor, demos, prefs, true_prefs, args.episodes, seed, args.policy == "mean")
     return {"config": {"actor": args.actor, "demos": args.demos, "episodes": args.episodes, "policy": args.policy,

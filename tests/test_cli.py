@@ -101,6 +101,9 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     assert mean["provenance"]["config"]["preferences"] == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
     C = np.asarray(mean["results"]["disentanglement"]["confusion"])
     assert C.sum() == 9 and ((C > 0).sum(1) == 1).all()  # fixed start, mean action: one episode thrice
+    with pytest.raises(ValueError, match="true-preferences"):
+        main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"),
+              "--true-preferences", "0.9,0.1;0.1,0.9"])
     with pytest.raises(ValueError, match="regime"):
         main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "lots"])
 
