@@ -230,7 +230,7 @@ def actor_disentanglement(actor, demos: Demonstrations, preferences, true_prefer
     episodes under ``preferences`` (the labels it was trained with: Table 4's wrong ones under ``noisy``).
 
     ``deterministic=False`` samples the stochastic policy (torch seeded by ``seed``, so a call repeats);
-    ``True`` plays its mean action, the policy whose returns Table 2 and our ``best`` scores report. On a
+    ``True`` plays its mean action, the policy that our ``best`` scores (Table 2) are measured with. On a
     world with a fixed start, such as continuous DST, the mean action plays one episode per preference, so
     NMI then asks only whether the preferences' paths are classified as their own experts'. Chapter 5.
     """
