@@ -23,12 +23,11 @@ add() {  # name demos extra-flags...
   [ -f "$R/$name.json" ] || echo "$CLI train --algo moiq_pa --config configs/dst/moiq_pa.json --demos $demos $* \
 --disentangle 100 --keep-paths --no-sweep --no-progress --run-dir $RUNS/$name --results $R/$name.json" >> "$RUNS/queue.txt"
 }
-for seed in 0 1 2; do  # the must-show runs first: low annotation, accurate and wrong labels
+for seed in 0 1 2 3 4; do  # low annotation first (Tables 1 and 2 average 5 seeds), then wrong labels (Table 4: 3)
   add "low_full_seed$seed" "$D/demos.npz" --regime low --seed $seed --actor-out "$D/moiq_pa_low_seed$seed.pt"
-  add "noisy_full_seed$seed" "$D/demos.npz" --regime noisy --seed $seed
 done
-for seed in 3 4; do  # Table 1 and 2 average 5 seeds
-  add "low_full_seed$seed" "$D/demos.npz" --regime low --seed $seed --actor-out "$D/moiq_pa_low_seed$seed.pt"
+for seed in 0 1 2; do
+  add "noisy_full_seed$seed" "$D/demos.npz" --regime noisy --seed $seed
 done
 for seed in 0 1; do
   add "low_w10_seed$seed" "$D/demos.npz" --regime low --window 10 --seed $seed

@@ -237,40 +237,34 @@ LOW_RUNS = sorted((project_root() / "results/dst_pa").glob("low_full_seed*.json"
 def test_every_low_annotation_run_ships_its_network_and_a_mean_action_measurement():
     """Chapter 5's Table 1 reads a mean-action NMI for every low-annotation run; it is measured from the run's
     own best network, which the run saved with --actor-out."""
-    from moirl_lite.experiment import read_runs
+    from moirl_lite.provenance import read_results
 
     assert len(LOW_RUNS) >= 3
     for path in LOW_RUNS:
-        (run,) = read_runs(f"dst_pa/{path.name}")
+        run = read_results(path)
         command = run["provenance"]["command"]
         network = command[command.index("--actor-out") + 1]
         assert (project_root() / network).exists(), f"{path.name} names {network}, which is not in the repository"
-        (mean,) = read_runs(f"dst_pa/mean_action/{path.name}")
-        config = mean["provenance"]["config"]
+        config = read_results(path.parent / "mean_action" / path.name)["provenance"]["config"]
         assert config["actor"] == network and config["policy"] == "mean" and config["seed"] == run["provenance"]["seed"]
 
 
 @pytest.mark.parametrize("path", LOW_RUNS, ids=lambda p: p.stem)
-def test_shipped_moiq_pa_networks_reproduce_their_results(path, demos):
+def test_shipped_moiq_pa_networks_reproduce_their_results(path, demos, one_torch_thread):
     """The saved best network replays the run's best scores with its mean action, and measured again it gives
     the mean-action file's classes (DST starts in one cell: 100 mean-action episodes are one episode)."""
     from moirl_lite.envs.continuous_dst import ENV_ID
     from moirl_lite.evaluate import actor_policy, rollout
-    from moirl_lite.experiment import actor_disentanglement, read_runs
+    from moirl_lite.experiment import actor_disentanglement
     from moirl_lite.nets import load_actor
+    from moirl_lite.provenance import read_results
 
-    (run,) = read_runs(f"dst_pa/{path.name}")
-    (mean,) = read_runs(f"dst_pa/mean_action/{path.name}")
+    run, mean = read_results(path), read_results(path.parent / "mean_action" / path.name)
     actor, meta = load_actor(project_root() / mean["provenance"]["config"]["actor"])
     assert meta["env_id"] == ENV_ID and meta["preferences"] == PREFS
     best = run["results"]["best"]
     for w, expected in zip(PREFS, best["vector_return"]):
         again = rollout(actor_policy(actor), ENV_ID, w, episodes=1)
         np.testing.assert_allclose(again.vector_returns[0], expected, atol=1e-6)
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)  # the classifier's fit, as the command line ran it
-    try:
-        again = actor_disentanglement(actor, demos, PREFS, episodes=4, seed=meta["seed"], deterministic=True)
-    finally:
-        torch.set_num_threads(before)
+    again = actor_disentanglement(actor, demos, PREFS, episodes=4, seed=meta["seed"], deterministic=True)
     np.testing.assert_array_equal(np.array(again["confusion"]) * 25, mean["results"]["disentanglement"]["confusion"])

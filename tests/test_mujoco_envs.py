@@ -180,17 +180,6 @@ def test_mujoco_warnings_become_python_warnings_except_gymnasiums_deprecated_att
     assert len(caught) == 1 and "QACC" in str(caught[0].message)
 
 
-@pytest.fixture
-def one_torch_thread():
-    """Batch-1 forward passes run fastest on one thread; the test suite's setting is restored afterwards."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 SHIPPED = [name for name in LOCOMOTION if (project_root() / f"data/mujoco/{name}/demos.npz").exists()]
 
 
