@@ -4,7 +4,9 @@ The public surface the book and its exercises use. Each function's docstring nam
 equation it implements and the chapter that teaches it.
 """
 
-from .config import budget, fast_mode, seed_everything
+from .config import apply_numerics_mode, budget, fast_mode, seed_everything
+
+apply_numerics_mode()  # before torch's first matrix product: replays must not depend on the processor
 from .preferences import (
     projection_sweep,
     simplex_grid,
@@ -17,6 +19,7 @@ from .preferences import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "apply_numerics_mode",
     "budget",
     "fast_mode",
     "projection_sweep",

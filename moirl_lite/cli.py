@@ -12,6 +12,7 @@ results are in ``results/README.md``.
   python -m moirl_lite train --algo moiq --demos data/dst/demos.npz --seed 0 --results results/dst/moiq_s0.json
   python -m moirl_lite evaluate --actor runs/moiq_s0/actor.pt --demos data/dst/demos.npz --results r.json
   python -m moirl_lite render --actor data/mujoco/halfcheetah/expert_0.pt --out gait.gif
+  python -m moirl_lite replay --actor data/mujoco/walker/expert_0.pt --seed 0 --results replay.json
 """
 
 from __future__ import annotations
@@ -161,6 +162,17 @@ def cmd_evaluate(args) -> dict:
             "results": out}
 
 
+def cmd_replay(args) -> dict:
+    from .replay import record_replay
+
+    actor, meta = load_actor(args.actor)
+    prefs = _preferences(args.preferences) if args.preferences else meta["preferences"]
+    out = record_replay(actor, meta["env_id"], prefs, args.episodes, args.seed)
+    return {"config": {"actor": args.actor, "episodes": args.episodes, "seed": args.seed, "preferences": prefs,
+                       "meta": meta},
+            "results": {"replay": out}}
+
+
 def cmd_sweep(args) -> dict:
     actor, meta = load_actor(args.actor)
     return {"config": {"actor": args.actor, "episodes": args.episodes, "meta": meta},
@@ -242,6 +254,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--no-sweep", action="store_true")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("replay", help="record a saved actor's mean-action episodes and digests (moirl_lite.replay)")
+    p.add_argument("--actor", required=True)
+    p.add_argument("--episodes", type=int, default=10, help="episodes per preference")
+    p.add_argument("--seed", type=int, default=0, help="episode i starts from reset seed SEED + i")
+    p.add_argument("--preferences", help="default: the actor's training preferences")
+    p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("sweep", help="the transfer sweep of a saved actor only (HV, EUM; Tables 3, 6)")
     p.add_argument("--actor", required=True)

@@ -1,7 +1,9 @@
-"""One switch for budgets, and seeding.
+"""One switch for budgets, one for the arithmetic, and seeding.
 
 Every notebook and the command line ask :func:`fast_mode` whether to shrink their budgets,
 so CI can execute the whole book in minutes while readers run the full experiments.
+:func:`apply_numerics_mode` (run when ``moirl_lite`` is imported) pins torch's CPU arithmetic to one code
+path, so that a MuJoCo replay of a shipped network gives the same numbers on Intel and AMD processors.
 Taught in Chapter 0 ("How to use this book").
 """
 
@@ -50,6 +52,48 @@ def seed_everything(seed: int) -> np.random.Generator:
     if torch is not None:
         torch.manual_seed(seed)
     return np.random.default_rng(seed)
+
+
+NUMERICS_MODES = ("portable", "native")
+
+
+def _cpu_flags() -> set[str]:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return set()
+
+
+def numerics_mode() -> str:
+    """``MOIRL_NUMERICS``: ``portable`` (the default) or ``native``; anything else is an error."""
+    mode = os.environ.get("MOIRL_NUMERICS", "portable").strip().lower() or "portable"
+    if mode not in NUMERICS_MODES:
+        raise ValueError(f"MOIRL_NUMERICS={mode!r} is not understood; use portable or native.")
+    return mode
+
+
+def apply_numerics_mode() -> str:
+    """Choose how torch rounds on this CPU, before torch's first matrix product (Chapter 0).
+
+    ``portable`` sets MKL's conditional numerical reproducibility to its AVX2 branch (``MKL_CBWR=AVX2``;
+    ``COMPATIBLE`` on a CPU without AVX2) and, on a CPU with AVX-512, torch's own vector kernels to AVX2
+    (``ATEN_CPU_CAPABILITY=avx2``). Without it, MKL picks kernels by processor, and a 7th-digit difference in
+    one action becomes a fall a few hundred MuJoCo steps later. ``native`` leaves both to the libraries
+    (fastest, not reproducible across processors). A value the user already set is never overridden, and a
+    setting made after torch's first MKL call has no effect: :func:`moirl_lite.provenance.numerics` reports
+    the branch MKL really uses. Returns the mode.
+    """
+    mode = numerics_mode()
+    if mode == "portable":
+        flags = _cpu_flags()
+        os.environ.setdefault("MKL_CBWR", "AVX2" if "avx2" in flags or not flags else "COMPATIBLE")
+        if "avx512f" in flags:
+            os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
+    return mode
 
 
 def project_root():

@@ -1,4 +1,4 @@
-"""Results files that say where they came from: command, config, seed, git commit, wall time, machine, versions.
+"""Results files that say where they came from: command, config, seed, git commit, wall time, machine, numerics, versions.
 
 Every number the book prints from a long run is read from such a file (Chapter 0 explains the
 convention). ``write_results`` writes JSON; ``read_results`` reads it back and checks the
@@ -34,9 +34,59 @@ def git_commit() -> dict:
         return {"commit": "unknown", "dirty": None}
 
 
+def cpu_model() -> str:
+    """The processor's name (``/proc/cpuinfo``'s model name on Linux), e.g. ``AMD EPYC``."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+#: MKL's names for the values ``mkl_cbwr_get(MKL_CBWR_BRANCH)`` returns (mkl_cbwr.h).
+_MKL_BRANCHES = {0: "OFF", 1: "OFF", 2: "AUTO", 3: "COMPATIBLE", 4: "SSE2", 6: "SSSE3", 7: "SSE4_1", 8: "SSE4_2",
+                 9: "AVX", 10: "AVX2", 12: "AVX512", 14: "AVX512_E1", 15: "AVX512_E2", 16: "AVX512_E3",
+                 17: "AVX512_E4", 18: "AVX2_E1", 19: "AVX512_E5"}
+
+
+def mkl_branch() -> str | None:
+    """The code branch MKL inside torch really uses (``OFF``: no reproducibility mode), or None if unknown.
+
+    MKL has no Python binding; torch's CPU library exports MKL's service function, which ctypes can call.
+    On a non-Intel processor MKL reports ``AUTO`` for an explicit branch."""
+    import ctypes
+
+    import torch
+
+    try:
+        lib = ctypes.CDLL(str(Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"))
+        get = lib.mkl_serv_cbwr_get
+    except (OSError, AttributeError):
+        return None
+    get.argtypes, get.restype = [ctypes.c_int], ctypes.c_int
+    value = get(1)  # MKL_CBWR_BRANCH
+    return _MKL_BRANCHES.get(value & 0xFFFF, str(value)) + (",STRICT" if value & 0x10000 else "")
+
+
+def numerics() -> dict:
+    """How this process rounds (Chapter 0): the mode, MKL's branch, torch's vector ISA, the CPU, and a probe
+    digest — equal digests mean batch-1 actor arithmetic is bit-identical (:func:`moirl_lite.replay.probe_digest`)."""
+    import torch
+
+    from .config import numerics_mode
+    from .replay import probe_digest
+
+    return {"mode": numerics_mode(), "mkl_cbwr": os.environ.get("MKL_CBWR"), "mkl_branch": mkl_branch(),
+            "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(), "cpu_model": cpu_model(),
+            "probe": probe_digest()}
+
+
 def machine() -> dict:
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpu_count": os.cpu_count(), "python": sys.version.split()[0]}
+            "cpu_model": cpu_model(), "cpu_count": os.cpu_count(), "python": sys.version.split()[0]}
 
 
 def versions() -> dict:
@@ -54,7 +104,7 @@ def provenance(config: dict, seed: int | None, wall_time_s: float, command: list
     """The provenance block of a results file; pass ``git`` taken when the run started."""
     return {"command": command if command is not None else sys.argv, "config": config, "seed": seed,
             "git": git if git is not None else git_commit(), "wall_time_s": round(float(wall_time_s), 2), "machine": machine(),
-            "versions": versions(), "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+            "numerics": numerics(), "versions": versions(), "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
 
 
 def _plain(x):
