@@ -6,7 +6,7 @@ PYTHON ?= python3
 export PATH := $(abspath $(BIN)):$(PATH)
 export MUJOCO_GL ?= egl
 
-.PHONY: book test unit notebooks clean
+.PHONY: book test replays-other-cpu clean
 
 $(BIN)/.installed: requirements.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,13 @@ book: $(BIN)/.installed
 test: $(BIN)/.installed
 	MOIRL_FAST=1 $(BIN)/python -m pytest tests
 	MOIRL_FAST=1 $(BIN)/python -m pytest --nbmake book/
+
+## The replays of shipped MuJoCo networks (tests/test_mujoco_envs.py) twice more: rounding as another processor
+## would (MKL_CBWR=COMPATIBLE, MKL's SSE2 branch) and with MKL's own dispatch (the statistical path). CI runs it.
+REPLAY_TESTS := tests/test_mujoco_envs.py -k "replay or shipped"
+replays-other-cpu: $(BIN)/.installed
+	MKL_CBWR=COMPATIBLE MOIRL_FAST=1 $(BIN)/python -m pytest $(REPLAY_TESTS)
+	MOIRL_NUMERICS=native MOIRL_FAST=1 $(BIN)/python -m pytest $(REPLAY_TESTS)
 
 clean:
 	rm -rf _build $(VENV)

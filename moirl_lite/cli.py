@@ -132,8 +132,11 @@ def cmd_train(args) -> dict:
         out["disentanglement"] = actor_disentanglement(best_network(result), all_demos, config.preferences, true_prefs,
                                                        args.disentangle, seed=config.seed)
     if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
+        from .replay import weights_digest
+
         Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
         save_actor(best_network(result), args.actor_out, actor_meta(config))
+        out["actor_weights"] = weights_digest(best_network(result))  # which network the file holds (moirl_lite.replay)
     return {"config": {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}, "results": out}
 
 

@@ -100,6 +100,19 @@ def compare_statistically(now: dict, recorded: dict, z: float = Z_TOLERANCE) -> 
     return rows
 
 
+def compare_to_means(means, recorded: dict, z: float = Z_TOLERANCE) -> list[dict]:
+    """:func:`compare_statistically` for a run that kept only its mean vector return per preference (a results
+    file's ``test``): the recorded episodes' spread stands for both sides."""
+    b = _scalar(recorded)
+    x = np.einsum("pd,pd->p", np.asarray(means, dtype=float), np.asarray(recorded["preferences"], dtype=float))
+    rows = []
+    for w, m, y in zip(recorded["preferences"], x, b):
+        se = max(np.sqrt(2 * y.var(ddof=1) / len(y)), 1e-6 * (1 + abs(y.mean())))
+        score = float((m - y.mean()) / se)
+        rows.append({"preference": w, "now": float(m), "recorded": float(y.mean()), "z": score, "ok": abs(score) <= z})
+    return rows
+
+
 def check_replay(actor, record: dict, exact: bool | None = None, exact_episodes: int = 2) -> dict:
     """Replay ``actor`` against a replay ``record`` (see the module docstring). ``exact=None`` takes the exact
     path where this process reproduces the record's action digest, the statistical one otherwise; ``True`` or
@@ -129,3 +142,23 @@ def check_replay(actor, record: dict, exact: bool | None = None, exact_episodes:
         problems += [f"ω = {r['preference']}: mean ωᵀR {r['now']:.1f} against the recorded {r['recorded']:.1f} "
                      f"(z = {r['z']:.1f}, more than {Z_TOLERANCE:g} standard errors)" for r in rows if not r["ok"]]
     return {"path": path, "same_arithmetic": same_arithmetic, "problems": problems, "rows": rows, "ok": not problems}
+
+
+def demonstrations_against_replays(demos, records: list[dict], horizon: int = 1000) -> list[dict]:
+    """How stable each expert is (Chapter 6, ``data/README.md``): its demonstrations, made on the machine that
+    trained it, beside its replay ``records`` (one per expert, the same reset seeds, made elsewhere or in
+    another numerics mode). Per expert: mean and spread of ωᵀR on both sides, the episodes that ended before
+    ``horizon`` steps (falls), and Welch's z of the difference (:func:`compare_statistically`)."""
+    R = demos.vector_returns()
+    rows = []
+    for record in records:
+        (w,) = record["preferences"]
+        mine = np.all(np.isclose(demos.preference, w), axis=1)
+        demo = {"preferences": [w], "vector_returns": [R[mine]]}
+        (row,) = compare_statistically({"preferences": [w], "vector_returns": record["vector_returns"]}, demo)
+        a, b = _scalar(demo)[0], _scalar(record)[0]
+        rows.append({"preference": w, "demos_mean": float(a.mean()), "demos_std": float(a.std(ddof=1)),
+                     "demos_falls": int((demos.lengths[mine] < horizon).sum()), "replay_mean": float(b.mean()),
+                     "replay_std": float(b.std(ddof=1)), "replay_falls": int((np.asarray(record["lengths"][0]) < horizon).sum()),
+                     "episodes": int(mine.sum()), "z": row["z"]})
+    return rows

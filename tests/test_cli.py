@@ -47,6 +47,17 @@ def test_expert_collect_train_evaluate(tmp_path):
     ev = read_results(tmp_path / "ev.json")["results"]["scores"]
     assert ev["normalized_return"] == pytest.approx(first["results"]["best"]["normalized_return"])
 
+    from moirl_lite.nets import load_actor
+    from moirl_lite.replay import check_replay, weights_digest
+
+    main(["replay", "--actor", str(tmp_path / "best.pt"), "--episodes", "2", "--seed", "7",
+          "--results", str(tmp_path / "rp.json")])
+    record = read_results(tmp_path / "rp.json")["results"]["replay"]
+    best, _ = load_actor(tmp_path / "best.pt")
+    assert record["weights"] == weights_digest(best) == first["results"]["actor_weights"]
+    assert record["seed"] == 7 and np.shape(record["lengths"]) == (2, 2)
+    assert check_replay(best, record)["path"] == "exact" and check_replay(best, record)["ok"]
+
 
 def test_bad_demo_file_is_a_clear_error(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip file")

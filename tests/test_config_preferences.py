@@ -38,6 +38,56 @@ def test_fast_mode_rejects_nonsense(monkeypatch):
         fast_mode()
 
 
+@pytest.mark.parametrize("flags, cbwr, aten", [
+    ({"avx2", "fma"}, "AVX2", None),  # an AMD EPYC or an Intel desktop
+    ({"avx2", "avx512f"}, "AVX2", "avx2"),  # an Intel Xeon: torch's AVX-512 kernels are pinned down too
+    ({"sse2"}, "COMPATIBLE", None),  # no AVX2: MKL's SSE2 branch
+])
+def test_portable_numerics_pins_mkl_and_torch_by_cpu(monkeypatch, flags, cbwr, aten):
+    from moirl_lite import config
+
+    for var in ("MKL_CBWR", "ATEN_CPU_CAPABILITY", "MOIRL_NUMERICS"):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setattr(config, "_cpu_flags", lambda: flags)
+    assert config.apply_numerics_mode() == "portable"
+    import os
+
+    assert os.environ["MKL_CBWR"] == cbwr and os.environ.get("ATEN_CPU_CAPABILITY") == aten
+
+
+def test_numerics_mode_never_overrides_the_user_and_rejects_nonsense(monkeypatch):
+    import os
+
+    from moirl_lite import config
+
+    monkeypatch.setattr(config, "_cpu_flags", lambda: {"avx2", "avx512f"})
+    monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
+    config.apply_numerics_mode()
+    assert os.environ["MKL_CBWR"] == "COMPATIBLE"
+    monkeypatch.delenv("MKL_CBWR")
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY")
+    monkeypatch.setenv("MOIRL_NUMERICS", "native")
+    assert config.apply_numerics_mode() == "native"
+    assert "MKL_CBWR" not in os.environ and "ATEN_CPU_CAPABILITY" not in os.environ
+    monkeypatch.setenv("MOIRL_NUMERICS", "fastest")
+    with pytest.raises(ValueError, match="MOIRL_NUMERICS='fastest'"):
+        config.apply_numerics_mode()
+
+
+def test_the_test_process_runs_the_mode_it_reports():
+    """What provenance records is what MKL runs: the library set the branch before torch's first product."""
+    import os
+
+    from moirl_lite.provenance import mkl_branch, numerics
+
+    block = numerics()
+    assert block["mkl_cbwr"] == os.environ.get("MKL_CBWR") and block["mkl_branch"] == mkl_branch()
+    if block["mode"] == "portable":
+        assert block["mkl_cbwr"] and block["mkl_branch"] not in (None, "OFF")
+    assert len(block["probe"]) == 16 and block["cpu_model"]
+
+
 @pytest.mark.parametrize(
     "omega, dim, message",
     [

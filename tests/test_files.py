@@ -21,6 +21,9 @@ def test_results_round_trip_with_provenance(tmp_path):
     assert back["provenance"]["wall_time_s"] == 1.23 and back["provenance"]["seed"] == 4
     assert len(back["provenance"]["git"]["commit"]) in (40, 7)  # a commit, or "unknown"
     assert back["provenance"]["versions"]["torch"].split("+")[0] == torch.__version__.split("+")[0]
+    numerics = back["provenance"]["numerics"]  # how this run rounded: the mode, MKL's branch, the CPU
+    assert {"mode", "mkl_cbwr", "mkl_branch", "torch_cpu_capability", "cpu_model", "probe"} <= set(numerics)
+    assert back["provenance"]["machine"]["cpu_model"] == numerics["cpu_model"]
     (tmp_path / "bad.json").write_text(json.dumps({"results": 1}))
     with pytest.raises(ValueError, match="needs 'results' and 'provenance'"):
         read_results(tmp_path / "bad.json")

@@ -181,27 +181,57 @@ def test_mujoco_warnings_become_python_warnings_except_gymnasiums_deprecated_att
 
 
 SHIPPED = [name for name in LOCOMOTION if (project_root() / f"data/mujoco/{name}/demos.npz").exists()]
+REPLAYS = sorted((project_root() / "results/mujoco").glob("*/replay/*.json"))
+
+
+def _replay(task: str, network: str) -> dict:
+    from moirl_lite.provenance import read_results
+
+    return read_results(project_root() / f"results/mujoco/{task}/replay/{network}.json")["results"]["replay"]
+
+
+def test_every_shipped_network_has_a_replay_record():
+    from moirl_lite.provenance import read_results
+
+    networks = sorted(str(p.relative_to(project_root())) for p in (project_root() / "data/mujoco").glob("*/*.pt"))
+    recorded = sorted(read_results(p)["provenance"]["config"]["actor"] for p in REPLAYS)
+    assert networks and networks == recorded
+
+
+@pytest.mark.parametrize("path", REPLAYS, ids=lambda p: f"{p.parent.parent.name}/{p.stem}")
+def test_shipped_networks_replay_their_records(path, one_torch_thread):
+    """Each shipped network is the one its replay record names (weights digest) and plays its episodes again:
+    exactly where this process computes the recorded actions, within Z_TOLERANCE standard errors elsewhere."""
+    from moirl_lite.nets import load_actor
+    from moirl_lite.provenance import read_results
+    from moirl_lite.replay import check_replay
+
+    run = read_results(path)
+    actor, meta = load_actor(project_root() / run["provenance"]["config"]["actor"])
+    record = run["results"]["replay"]
+    assert meta["env_id"] == record["env_id"] and np.allclose(meta["preferences"], record["preferences"])
+    check = check_replay(actor, record)
+    assert check["ok"], f"{path.name}, {check['path']} path: " + "; ".join(check["problems"])
 
 
 @pytest.mark.parametrize("name", SHIPPED)
-def test_shipped_experts_reproduce_their_demonstrations(name, one_torch_thread):
-    """data/mujoco/<task>: 10 demonstrations per training preference, labelled, and each expert's first
-    demonstration is what its actor does from the same reset seed (collect --deterministic --seed 0)."""
+def test_shipped_demonstrations_agree_with_their_experts_replays(name):
+    """data/mujoco/<task>/demos.npz: 10 labelled demonstrations per training preference, made by each expert's
+    mean action from reset seeds 1000 i + k (collect --deterministic --seed 0) on the machine that trained it.
+    The expert's replay record plays the same seeds; both are stored, so this holds on every machine."""
     from moirl_lite.demos import Demonstrations
-    from moirl_lite.evaluate import actor_policy, rollout
-    from moirl_lite.nets import load_actor
+    from moirl_lite.replay import compare_statistically
 
     env_id, _, prefs = LOCOMOTION[name]
-    folder = project_root() / f"data/mujoco/{name}"
-    demos = Demonstrations.load(folder / "demos.npz", env_id=env_id)
+    demos = Demonstrations.load(project_root() / f"data/mujoco/{name}/demos.npz", env_id=env_id)
     R = demos.vector_returns()
     for i, w in enumerate(prefs):
         mine = np.flatnonzero(np.all(np.isclose(demos.preference, w), axis=1))
         assert len(mine) == 10 and np.allclose(demos.label[mine], w) and demos.annotated[mine].all()
-        actor, meta = load_actor(folder / f"expert_{i}.pt")
-        assert meta["env_id"] == env_id and np.allclose(meta["preferences"], [w])
-        again = rollout(actor_policy(actor, deterministic=True), env_id, w, episodes=1, seed=1000 * i)
-        assert np.allclose(again.vector_returns[0], R[mine[0]], rtol=1e-4, atol=1e-2)
+        record = _replay(name, f"expert_{i}")
+        assert record["seed"] == 1000 * i and record["episodes"] == 10 and np.allclose(record["preferences"], [w])
+        (row,) = compare_statistically({"preferences": [w], "vector_returns": [R[mine]]}, record)
+        assert row["ok"], f"expert {i}: demonstrations {row['recorded']:.0f}, replays {row['now']:.0f}"
 
 
 LEARNERS = sorted(p.relative_to(project_root() / "data/mujoco")
@@ -209,23 +239,64 @@ LEARNERS = sorted(p.relative_to(project_root() / "data/mujoco")
 
 
 @pytest.mark.parametrize("network", LEARNERS, ids=str)
-def test_shipped_learner_networks_reproduce_their_held_out_scores(network, one_torch_thread):
-    """data/mujoco/<task>/moiq_*.pt is the --actor-out of results/mujoco/<task>/<same name>.json: that run's
-    command wrote it, and its 10 held-out episodes per preference (reset seeds from TEST_SEED) give the
-    results file's test returns and lengths again (Chapter 6's Table 5 reads them)."""
-    from moirl_lite.evaluate import actor_policy, evaluate, summarize
+def test_shipped_learner_records_agree_with_their_training_results(network):
+    """data/mujoco/<task>/moiq_*.pt is the --actor-out of results/mujoco/<task>/<same name>.json; that run's
+    held-out test (10 episodes per preference from TEST_SEED, on the machine that trained it; Table 5 reads it)
+    agrees with the network's replay record of the same episodes."""
     from moirl_lite.experiment import TEST_SEED, read_runs
-    from moirl_lite.nets import load_actor
+    from moirl_lite.replay import compare_to_means
 
     (run,) = read_runs(f"mujoco/{network.with_suffix('.json')}")
     command = run["provenance"]["command"]
     assert command[command.index("--actor-out") + 1] == f"data/mujoco/{network}"
-    actor, meta = load_actor(project_root() / "data/mujoco" / network)
-    test = run["results"]["test"]
-    assert meta["env_id"] == run["provenance"]["config"]["env_id"]
-    again = summarize(evaluate(actor_policy(actor), meta["env_id"], test["preferences"], test["episodes"], seed=TEST_SEED))
-    assert np.allclose(again["length"], test["length"])
-    assert np.allclose(again["vector_return"], test["vector_return"], rtol=1e-4, atol=1e-2)
+    test, record = run["results"]["test"], _replay(network.parent.name, network.stem)
+    assert record["seed"] == TEST_SEED and record["episodes"] == test["episodes"]
+    assert np.allclose(record["preferences"], test["preferences"])
+    for row in compare_to_means(test["vector_return"], record):
+        assert row["ok"], f"ω = {row['preference']}: test {row['recorded']:.0f}, replays {row['now']:.0f}"
+
+
+@pytest.mark.parametrize("exact", [True, False], ids=["exact", "statistical"])
+def test_a_network_swapped_for_another_seeds_fails_its_replay(exact, one_torch_thread):
+    """Seed 1's network in the place of seed 0's fails on its weights and on its episodes, in both paths."""
+    from moirl_lite.nets import load_actor
+    from moirl_lite.replay import check_replay
+
+    other, _ = load_actor(project_root() / "data/mujoco/halfcheetah/moiq_beta5_seed1.pt")
+    check = check_replay(other, _replay("halfcheetah", "moiq_beta5_seed0"), exact=exact)
+    assert check["path"] == ("exact" if exact else "statistical") and not check["same_arithmetic"]
+    assert "weights" in check["problems"][0] and len(check["problems"]) >= 2  # and the episodes differ
+
+
+def test_exact_replay_catches_a_changed_episode_and_statistical_replay_a_changed_mean(one_torch_thread):
+    from moirl_lite.nets import load_actor
+    from moirl_lite.replay import check_replay, compare_statistically
+
+    actor, _ = load_actor(project_root() / "data/mujoco/hopper/expert_2.pt")
+    record = _replay("hopper", "expert_2")
+    assert check_replay(actor, record, exact=True)["ok"] or not check_replay(actor, record)["same_arithmetic"]
+    nudged = {**record, "vector_returns": [[[r[0] + 1e-3, *r[1:]] for r in record["vector_returns"][0]]]}
+    if check_replay(actor, record)["same_arithmetic"]:
+        assert not check_replay(actor, nudged, exact=True)["ok"]  # 1e-3 in one objective is not exact
+    shifted = {**record, "vector_returns": [[[r[0] + 50, *r[1:]] for r in record["vector_returns"][0]]]}
+    (same,), (moved,) = compare_statistically(record, record), compare_statistically(shifted, record)
+    assert same["ok"] and same["z"] == 0 and not moved["ok"]  # 50 x-return is many standard errors of this expert
+
+
+def test_digests_tell_networks_and_arithmetic_apart():
+    import torch
+
+    from moirl_lite.nets import Actor
+    from moirl_lite.replay import action_digest, weights_digest
+
+    torch.manual_seed(0)
+    a, b = Actor(3, 2, 2, (8, 8)), Actor(3, 2, 2, (8, 8))
+    b.load_state_dict(a.state_dict())
+    assert weights_digest(a) == weights_digest(b) and action_digest(a, [[0.5, 0.5]]) == action_digest(b, [[0.5, 0.5]])
+    with torch.no_grad():
+        b.net[-1].bias[0] += 1e-5  # the 6th digit of one action's mean
+    assert weights_digest(a) != weights_digest(b)
+    assert action_digest(a, [[0.5, 0.5]]) != action_digest(b, [[0.5, 0.5]])
 
 
 def test_record_frames_follows_a_runner_with_the_tracking_camera():
