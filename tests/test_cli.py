@@ -98,8 +98,14 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     assert best["true_preferences"] == prefs
     R, W = np.asarray(best["vector_return"]), np.asarray(prefs)
     np.testing.assert_allclose(best["scalar_return"], (R * W).sum(1), atol=1e-9)
-    assert 0.0 <= res["disentanglement"]["nmi"] <= 1.0
-    assert np.asarray(res["disentanglement"]["confusion"]).sum() == 3 * 3
+    confusion = np.asarray(res["disentanglement"]["confusion"])  # rows: true preference, columns: class
+    assert confusion.sum() == 3 * 3 and confusion.sum(1).tolist() == [3, 3, 3]
+    truth, pred = np.nonzero(confusion)
+    counts = confusion[truth, pred]
+    from sklearn.metrics import normalized_mutual_info_score
+
+    assert res["disentanglement"]["nmi"] == pytest.approx(
+        normalized_mutual_info_score(np.repeat(truth, counts), np.repeat(pred, counts)))  # the NMI of its own table
     # the saved best network measured again from the file: the same sampled episodes and classifier
     true = "0.9,0.1;0.5,0.5;0.1,0.9"
     main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
@@ -133,7 +139,10 @@ def test_mujoco_pipeline_three_objectives_and_render(tmp_path):
           "--actor-out", str(tmp_path / "best.pt"), "--results", str(tmp_path / "m.json")])
     out = read_results(tmp_path / "m.json")["results"]
     assert len(out["sweep"]["points"]) == 21 and len(out["sweep"]["points"][0]) == 3  # Figure 10's 3-D sweep
-    assert out["sweep"]["hv"] >= 0
+    from moirl_lite.experiment import HV_REFERENCE
+    from moirl_lite.metrics import hypervolume
+
+    assert out["sweep"]["hv"] == pytest.approx(hypervolume(out["sweep"]["points"], HV_REFERENCE["mo-hopper-v5"]))
     main(["render", "--actor", str(tmp_path / "best.pt"), "--steps", "8", "--every", "4",
           "--out", str(tmp_path / "gait.gif"), "--results", str(tmp_path / "r.json")])
     rendered = read_results(tmp_path / "r.json")["results"]

@@ -65,7 +65,9 @@ def test_low_temperature_soft_optimum_is_the_hard_optimum_on_dst():
 
     hard = solve_scalarized(dst.mdp, [0.9, 0.1])
     np.testing.assert_allclose(sol.V[~dst.mdp.terminal], hard.V[~dst.mdp.terminal], atol=0.05)
-    np.testing.assert_allclose(boltzmann_policy(sol.Q, 1e-3).sum(axis=1), 1.0)
+    Q = np.array([[1.0, 2.0, 0.0], [0.0, 0.0, 3.0]])  # π(a|s) = exp(Q/α) / Σ_b exp(Q(s,b)/α), by hand
+    np.testing.assert_allclose(boltzmann_policy(Q, 0.5), np.exp(2 * Q) / np.exp(2 * Q).sum(1, keepdims=True))
+    np.testing.assert_allclose(boltzmann_policy(Q + 700, 0.5), boltzmann_policy(Q, 0.5))  # stable: no overflow
 
 
 def test_bad_inputs():
