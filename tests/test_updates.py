@@ -224,3 +224,27 @@ def test_3d_hypervolume_with_the_reference_inside_the_cloud_matches_pymoo():
     assert 0 < inside.sum() < len(points)
     expected = HV(ref_point=-ref)(-points[inside])  # pymoo minimizes
     assert hypervolume(points, ref) == pytest.approx(expected, rel=1e-9)
+
+
+def test_posterior_objective_and_trajectory_posterior_by_hand():
+    """Eq. 10 on a batch is the mean log-softmax of the true labels (plus Eq. 7's constant 2 ln n), and a
+    trajectory's log-posterior is the sum of its windows' log-probabilities (Chapter 5)."""
+    from moirl_lite.agents.posterior import PosteriorNet, posterior_objective, predict_trajectories
+
+    logits, labels = torch.tensor([[2.0, 0.0, -1.0], [0.5, 0.5, 3.0]]), torch.tensor([0, 1])
+    by_hand = (torch.log_softmax(logits, -1)[[0, 1], [0, 1]]).mean() + 2 * np.log(3)
+    assert float(posterior_objective(logits, labels)) == pytest.approx(float(by_hand))
+    assert float(posterior_objective(logits, labels, prior_entropy=False)) == pytest.approx(float(by_hand) - 2 * np.log(3))
+
+    torch.manual_seed(0)
+    net = PosteriorNet(2, 1, 3, (8,), [0, 0], [1, 1])
+    obs, act = np.random.default_rng(0).uniform(size=(7, 2)), np.random.default_rng(1).uniform(-1, 1, size=(7, 1))
+    lengths = [5, 2]  # windows of 2 steps: [0, 2), [2, 4), [4, 5) of the first, [0, 2) of the second
+
+    def window_logp(rows):
+        o, a = torch.as_tensor(obs[rows], dtype=torch.float32)[None], torch.as_tensor(act[rows], dtype=torch.float32)[None]
+        with torch.no_grad():
+            return torch.log_softmax(net(o, a, torch.ones(1, len(rows), dtype=torch.bool)), -1)[0].numpy()
+
+    expected = np.stack([window_logp([0, 1]) + window_logp([2, 3]) + window_logp([4]), window_logp([5, 6])])
+    np.testing.assert_allclose(predict_trajectories(net, obs, act, lengths, window=2), expected, rtol=1e-5, atol=1e-6)
