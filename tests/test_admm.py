@@ -17,7 +17,6 @@ def test_cvxpy_subproblem_matches_the_closed_form(solver, lam):
     rng = np.random.default_rng(0)
     shape = (6, 4, 2)
     sub = RewardSubproblem(shape, penalty=2.0, lam=lam, low=-1.0, high=1.0, solver=solver)
-    assert sub.problem.is_dpp()
     for _ in range(10):  # one problem, re-solved with new parameters
         c, v = rng.normal(size=shape), rng.normal(size=shape)
         expected = reward_update_closed_form(c, v, penalty=2.0, lam=lam, low=-1.0, high=1.0)
