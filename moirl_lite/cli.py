@@ -19,44 +19,74 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from dataclasses import fields, replace
 from pathlib import Path
 
-import torch
+from .files import check_folder, check_input, check_output
+from .train_config import TrainConfig, config_from_dict
 
-from . import annotation
-from .demos import Demonstrations
-from .evaluate import actor_policy
-from .experiment import (
-    actor_disentanglement,
-    actor_meta,
-    best_network,
-    collect_from_experts,
-    learn_from_demos,
-    save_trained_actor,
-    score_policy,
-    sweep_policy,
-)
-from .nets import load_actor, save_actor
-from .provenance import git_commit, provenance, write_results
-from .train import TrainConfig, train
+# Heavy modules (torch, gymnasium, MuJoCo) are imported inside the commands, after the arguments, paths and
+# configuration have been checked: a bad input is refused in a second, before any work starts.
 
 
-def _preferences(text: str) -> list[list[float]]:
+def _preferences(text: str, flag: str = "--preferences") -> list[list[float]]:
     """``"0.9,0.1;0.5,0.5"`` → [[0.9, 0.1], [0.5, 0.5]]."""
-    return [[float(x) for x in part.split(",")] for part in text.split(";") if part.strip()]
+    try:
+        prefs = [[float(x) for x in part.split(",")] for part in text.split(";") if part.strip()]
+    except ValueError:
+        raise ValueError(f"{flag} {text!r}: not numbers; write e.g. 0.9,0.1;0.5,0.5.") from None
+    if not prefs:
+        raise ValueError(f"{flag} {text!r}: no preference given.")
+    return prefs
+
+
+def _widths(text: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in text.split(","))
 
 
 def _config(args, **overrides) -> TrainConfig:
-    values = json.loads(Path(args.config).read_text()) if getattr(args, "config", None) else {}
+    values = {}
+    if getattr(args, "config", None):
+        try:
+            values = json.loads(Path(args.config).read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"--config {args.config}: not JSON ({err}).") from None
+        if not isinstance(values, dict):
+            raise ValueError(f"--config {args.config}: must be a JSON object of TrainConfig settings.")
     for f in fields(TrainConfig):
         flag = getattr(args, f.name, None)
         if flag is not None:
             values[f.name] = flag
     values.update(overrides)
-    return TrainConfig(**values)
+    try:
+        return config_from_dict(values, f"--config {args.config}" if getattr(args, "config", None) else "the settings")
+    except ValueError as err:
+        source = f"--config {args.config}" if getattr(args, "config", None) else "the flags"
+        raise ValueError(str(err) if str(err).startswith(source) else f"{source}: {err}") from None
+
+
+def _spaces(env_id: str) -> dict:
+    """The observation, action and reward sizes of an environment, to check data against (Chapter 4)."""
+    from .envs.preference import make_env
+
+    try:
+        env = make_env(env_id)
+    except Exception as err:  # gymnasium raises its own error types for an unknown or malformed id
+        raise ValueError(f"env_id {env_id!r}: not an environment this library knows ({type(err).__name__}).") from None
+    dims = {"obs_dim": env.observation_space.shape[0], "act_dim": env.action_space.shape[0],
+            "reward_dim": env.unwrapped.reward_space.shape[0]}
+    env.close()
+    return dims
+
+
+def _load_demos(path, env_id: str):
+    """Demonstrations validated against the environment they are used on (spaces and reward size)."""
+    from .demos import Demonstrations
+
+    return Demonstrations.load(path, env_id=env_id, **_spaces(env_id))
 
 
 def _add_train_flags(p: argparse.ArgumentParser) -> None:
@@ -64,7 +94,7 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env-id", dest="env_id")
     p.add_argument("--steps", type=int)
     p.add_argument("--seed", type=int)
-    p.add_argument("--hidden", type=lambda s: tuple(int(x) for x in s.split(",")))
+    p.add_argument("--hidden", type=_widths, help="layer widths, e.g. 256,256")
     p.add_argument("--batch-size", dest="batch_size", type=int)
     p.add_argument("--warmup", type=int)
     p.add_argument("--alpha", type=float)
@@ -85,11 +115,15 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_train_expert(args) -> dict:
-    config = _config(args, algo="sac", preferences=_preferences(args.preference),
+    config = _config(args, algo="sac", preferences=_preferences(args.preference, "--preference"),
                      random_start=not args.fixed_start)
+    _spaces(config.env_id)
+    from .experiment import actor_meta, best_network, save_trained_actor
+    from .nets import save_actor
+    from .train import train
+
     score = (lambda row: row["scalar_return"][0]) if args.keep_best else None
     result = train(config, run_dir=args.run_dir, progress=not args.no_progress, score=score)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     if args.keep_best:  # the network of the best periodic evaluation, not the last one
         save_actor(best_network(result), args.out, actor_meta(config))
     else:
@@ -100,30 +134,43 @@ def cmd_train_expert(args) -> dict:
 
 
 def cmd_collect(args) -> dict:
-    experts = []
+    from .experiment import collect_from_experts
+    from .nets import load_actor
+
+    experts, envs = [], {}
     for path in args.experts:
         actor, meta = load_actor(path)
         experts.append((actor, meta["preferences"][0]))
-        env_id = meta["env_id"]
+        envs.setdefault(meta["env_id"], path)
+    if len(envs) > 1:
+        raise ValueError("--experts are for different environments: "
+                         + ", ".join(f"{path} for {env!r}" for env, path in envs.items()) + ".")
+    (env_id,) = envs
     demos = collect_from_experts(experts, env_id, args.episodes, args.seed, args.deterministic)
     demos.save(args.out)
     R = demos.vector_returns()
     return {"config": {"experts": args.experts, "episodes": args.episodes, "seed": args.seed,
-                       "deterministic": args.deterministic},
+                       "deterministic": args.deterministic, "env_id": env_id},
             "results": {"demos": args.out, "vector_returns": R, "lengths": demos.lengths,
                         "preference": demos.preference}}
 
 
 def cmd_train(args) -> dict:
-    all_demos = Demonstrations.load(args.demos)
+    from . import annotation
+
     overrides = {"algo": args.algo}
     if args.preferences:
         overrides["preferences"] = _preferences(args.preferences)
     config = _config(args, **overrides)
+    all_demos = _load_demos(args.demos, config.env_id)
     true_prefs = config.preferences
     demos = annotation.apply_regime(all_demos, args.regime, config.seed)
     if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
         config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
+    from .experiment import actor_disentanglement, actor_meta, best_network, learn_from_demos
+    from .nets import save_actor
+    from .replay import weights_digest
+
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs,
                                    test_episodes=args.test_episodes)
@@ -132,19 +179,24 @@ def cmd_train(args) -> dict:
         out["disentanglement"] = actor_disentanglement(best_network(result), all_demos, config.preferences, true_prefs,
                                                        args.disentangle, seed=config.seed)
     if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
-        from .replay import weights_digest
-
-        Path(args.actor_out).parent.mkdir(parents=True, exist_ok=True)
         save_actor(best_network(result), args.actor_out, actor_meta(config))
         out["actor_weights"] = weights_digest(best_network(result))  # which network the file holds (moirl_lite.replay)
     return {"config": {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}, "results": out}
 
 
-def cmd_disentangle(args) -> dict:
+def _actor_and_demos(args):
+    from .nets import load_actor
+
     actor, meta = load_actor(args.actor)
-    demos = Demonstrations.load(args.demos, env_id=meta["env_id"])
+    return actor, meta, (_load_demos(args.demos, meta["env_id"]) if getattr(args, "demos", None) else None)
+
+
+def cmd_disentangle(args) -> dict:
+    from .experiment import actor_disentanglement
+
+    actor, meta, demos = _actor_and_demos(args)
     prefs = _preferences(args.preferences) if args.preferences else meta["preferences"]
-    true_prefs = _preferences(args.true_preferences) if args.true_preferences else prefs
+    true_prefs = _preferences(args.true_preferences, "--true-preferences") if args.true_preferences else prefs
     if len(true_prefs) != len(prefs):
         raise ValueError(f"--true-preferences names {len(true_prefs)} preferences for the actor's {len(prefs)}; "
                          "give one demonstrator preference per preference the actor is told, in the same order.")
@@ -156,8 +208,9 @@ def cmd_disentangle(args) -> dict:
 
 
 def cmd_evaluate(args) -> dict:
-    actor, meta = load_actor(args.actor)
-    demos = Demonstrations.load(args.demos, env_id=meta["env_id"])
+    from .experiment import score_policy, sweep_policy
+
+    actor, meta, demos = _actor_and_demos(args)
     out = {"scores": score_policy(actor, meta["env_id"], meta["preferences"], demos, args.episodes)}
     if not args.no_sweep:
         out["sweep"] = sweep_policy(actor, meta["env_id"])
@@ -168,7 +221,7 @@ def cmd_evaluate(args) -> dict:
 def cmd_replay(args) -> dict:
     from .replay import record_replay
 
-    actor, meta = load_actor(args.actor)
+    actor, meta, _ = _actor_and_demos(args)
     prefs = _preferences(args.preferences) if args.preferences else meta["preferences"]
     out = record_replay(actor, meta["env_id"], prefs, args.episodes, args.seed)
     return {"config": {"actor": args.actor, "episodes": args.episodes, "seed": args.seed, "preferences": prefs,
@@ -177,16 +230,18 @@ def cmd_replay(args) -> dict:
 
 
 def cmd_sweep(args) -> dict:
-    actor, meta = load_actor(args.actor)
+    from .experiment import sweep_policy
+
+    actor, meta, _ = _actor_and_demos(args)
     return {"config": {"actor": args.actor, "episodes": args.episodes, "meta": meta},
             "results": {"sweep": sweep_policy(actor, meta["env_id"], args.episodes)}}
 
 
 def cmd_render(args) -> dict:
-    from .evaluate import record_frames
+    from .evaluate import actor_policy, record_frames
     from .plotting import save_gif
 
-    actor, meta = load_actor(args.actor)
+    actor, meta, _ = _actor_and_demos(args)
     out, returns = Path(args.out), {}
     for j, w in enumerate(_preferences(args.preferences) if args.preferences else meta["preferences"]):
         frames, total = record_frames(actor_policy(actor), meta["env_id"], w, args.steps, args.every, args.seed)
@@ -231,7 +286,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-sweep", action="store_true")
     p.add_argument("--test-episodes", dest="test_episodes", type=int, default=10,
                    help="held-out episodes per preference that test the best network (results' 'test')")
-    p.add_argument("--regime", default="as-is", help=f"annotation regime, one of {annotation.REGIMES} (Chapter 5)")
+    p.add_argument("--regime", default="as-is", help="annotation regime: as-is, full, low, one-percent, noisy or "
+                   "imbalanced:x,y,z (Chapter 5)")
     p.add_argument("--disentangle", type=int, default=0, metavar="EPISODES",
                    help="also report NMI/ENT (Table 1) from this many rollouts per preference")
     p.add_argument("--actor-out", dest="actor_out", help="save the best network here (.pt)")
@@ -284,9 +340,46 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor"}
+OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results"}
+AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1}
+
+
+def check_arguments(args) -> None:
+    """Everything that can be checked before work starts: counts, input files, output paths, ``--run-dir``.
+
+    An output may not be a folder, sit under a file, or be one of the command's inputs; nothing is created."""
+    for name, low in AT_LEAST.items():
+        value = getattr(args, name, None)
+        if value is not None and value < low:
+            raise ValueError(f"--{name.replace('_', '-')} {value}: must be at least {low}.")
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        raise ValueError(f"--seed {args.seed}: must be at least 0.")
+    inputs = {flag: check_input(getattr(args, name), flag) for name, flag in INPUTS.items() if getattr(args, name, None)}
+    for k, path in enumerate(getattr(args, "experts", None) or []):
+        inputs[f"--experts #{k + 1}"] = check_input(path, "--experts")
+    outputs = [(flag, getattr(args, name)) for name, flag in OUTPUTS.items() if getattr(args, name, None)]
+    if args.command == "render":
+        out = Path(args.out)
+        outputs += [("--out", out.with_name(f"{out.stem}_{j}{out.suffix}")) for j in range(8)]
+    seen = {}
+    for flag, path in outputs:
+        p = check_output(path, flag, inputs)
+        if p.absolute() in seen:
+            raise ValueError(f"{flag} {path} is also {seen[p.absolute()]}; give each output its own file.")
+        seen[p.absolute()] = flag
+    if getattr(args, "run_dir", None):
+        check_folder(args.run_dir, "--run-dir")
+
+
+def run(argv: list[str]) -> int:
+    """Parse, check and run one command; raises on a bad input (what :func:`main` turns into one line)."""
     args = parser().parse_args(argv)
+    check_arguments(args)
+    import torch
+
+    from .provenance import git_commit, provenance, write_results
+
     torch.set_num_threads(1)  # small networks: one thread is fastest, and runs can go side by side
     start, git = time.perf_counter(), git_commit()  # the code as it was when the run started
     out = args.func(args)
@@ -298,3 +391,37 @@ def main(argv: list[str] | None = None) -> int:
         write_results(args.results, out["results"], block)
         print(f"wrote {args.results}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command line: a user's mistake ends in one line on stderr and exit code 2 (argparse's convention),
+    a diverged training in one line and exit code 1. ``--debug`` or ``MOIRL_DEBUG=1`` shows the traceback."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv or os.environ.get("MOIRL_DEBUG", "").strip() not in ("", "0")
+    argv = [a for a in argv if a != "--debug"]
+    from .train_config import TrainingDiverged
+
+    try:
+        return run(argv)
+    except TrainingDiverged as err:
+        if debug:
+            raise
+        print(f"python -m moirl_lite: {_one_line(err)}", file=sys.stderr)
+        return 1
+    except (ValueError, OSError) as err:
+        if debug:
+            raise
+        name = next((a for a in argv if not a.startswith("-")), "")
+        print(f"python -m moirl_lite {name}: error: {_one_line(err)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("python -m moirl_lite: interrupted; run the same command with the same --run-dir to resume.",
+              file=sys.stderr)
+        return 130
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    if isinstance(err, OSError) and err.filename and str(err.filename) not in text:
+        text = f"{err.filename}: {text}"
+    return text

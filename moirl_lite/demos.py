@@ -101,6 +101,17 @@ class Demonstrations:
                 raise DemoFileError(f"{name} has shape {getattr(self, name).shape}; expected ({T},).")
         if self.lengths.ndim != 1 or np.any(self.lengths <= 0) or self.lengths.sum() != T:
             raise DemoFileError(f"lengths must be positive and sum to the {T} steps; got sum {self.lengths.sum()}.")
+        if len(self.lengths) == 0:
+            raise DemoFileError("holds no trajectories.")
+        last = np.zeros(T, dtype=bool)
+        last[np.cumsum(self.lengths) - 1] = True
+        for name in ("terminated", "truncated"):
+            early = np.flatnonzero(getattr(self, name) & ~last)
+            if len(early):
+                raise DemoFileError(f"{name} is set at step {early[0]}, inside a trajectory: an episode ends only at its "
+                                    "last step (lengths and flags disagree).")
+        if np.any(self.terminated & self.truncated):
+            raise DemoFileError("a step is both terminated and truncated.")
         N, d = len(self.lengths), self.reward.shape[1]
         for name in ("preference", "label"):
             value = getattr(self, name)
@@ -117,12 +128,24 @@ class Demonstrations:
             if not np.all(np.isfinite(getattr(self, name))):
                 raise DemoFileError(f"{name} holds NaN or infinite values.")
 
+    def digest(self) -> str:
+        """SHA-256 (16 hex digits) of every array: equal exactly when two sets hold the same data and labels."""
+        import hashlib
+
+        h = hashlib.sha256(self.env_id.encode())
+        for f in fields(self):
+            if f.name != "env_id":
+                h.update(f.name.encode())
+                h.update(np.ascontiguousarray(getattr(self, f.name)).tobytes())
+        return h.hexdigest()[:16]
+
     def save(self, path) -> Path:
-        """Write the demonstrations to ``path`` (``.npz``); returns the path written."""
+        """Write the demonstrations to ``path`` (``.npz``), atomically; returns the path written."""
+        from .files import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "env_id"}
-        with open(path, "wb") as fh:
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, format=np.int64(FORMAT_VERSION), env_id=np.str_(self.env_id), **arrays)
         return path
 
@@ -140,11 +163,18 @@ class Demonstrations:
                 arrays = {k: data[k] for k in data.files}
         except FileNotFoundError:
             raise DemoFileError(f"{path}: no such demonstration file.") from None
-        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as err:
-            raise DemoFileError(f"{path}: not a readable demonstration file ({err}).") from None
+        except IsADirectoryError:
+            raise DemoFileError(f"{path}: is a folder, not a demonstration file.") from None
+        except Exception as err:  # numpy, zipfile and zlib raise many kinds of error for bytes that are not an .npz
+            raise DemoFileError(f"{path}: not a readable demonstration file ({type(err).__name__}: "
+                                f"{' '.join(str(err).split())[:160]}).") from None
         missing = sorted({"format", "env_id", *_DTYPES} - set(arrays))
         if missing:
             raise DemoFileError(f"{path}: missing {', '.join(missing)}.")
+        if arrays["format"].shape != () or arrays["format"].dtype.kind not in "iu":
+            raise DemoFileError(f"{path}: format must be a single integer.")
+        if arrays["env_id"].shape != () or arrays["env_id"].dtype.kind != "U":
+            raise DemoFileError(f"{path}: env_id must be a single string.")
         if int(arrays["format"]) != FORMAT_VERSION:
             raise DemoFileError(f"{path}: format version {int(arrays['format'])}, this library reads {FORMAT_VERSION}.")
         for name, dtype in _DTYPES.items():

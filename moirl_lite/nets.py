@@ -109,19 +109,31 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
 
 
 def save_actor(actor: Actor, path, meta: dict) -> None:
-    """Save an actor's weights and what is needed to rebuild it (``meta`` must hold plain values)."""
+    """Save an actor's weights and what is needed to rebuild it (``meta`` must hold plain values), atomically."""
     import json
 
-    torch.save({"actor": actor.state_dict(), "meta": json.dumps(meta)}, path)
+    from .files import atomic_path
+
+    with atomic_path(path) as tmp:
+        torch.save({"actor": actor.state_dict(), "meta": json.dumps(meta)}, tmp)
 
 
 def load_actor(path) -> tuple[Actor, dict]:
-    """Rebuild an actor saved by :func:`save_actor` (``torch.load(weights_only=True)``)."""
+    """Rebuild an actor saved by :func:`save_actor` (``torch.load(weights_only=True)``); ``ValueError`` naming
+    the file if it is not one."""
     import json
 
-    state = torch.load(path, weights_only=True)
-    meta = json.loads(state["meta"])
-    actor = Actor(meta["obs_dim"], meta["act_dim"], meta["pref_dim"], tuple(meta["hidden"]),
-                  meta.get("obs_low"), meta.get("obs_high"))
-    actor.load_state_dict(state["actor"])
+    try:
+        state = torch.load(path, weights_only=True)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such actor file.") from None
+    except Exception as err:  # torch raises pickle, zip and runtime errors alike for a file that is not an actor
+        raise ValueError(f"{path}: not a saved actor ({type(err).__name__}: {str(err).splitlines()[0][:120]}).") from None
+    try:
+        meta = json.loads(state["meta"])
+        actor = Actor(meta["obs_dim"], meta["act_dim"], meta["pref_dim"], tuple(meta["hidden"]),
+                      meta.get("obs_low"), meta.get("obs_high"))
+        actor.load_state_dict(state["actor"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as err:
+        raise ValueError(f"{path}: not a saved actor ({type(err).__name__}: {str(err).splitlines()[0][:120]}).") from None
     return actor.eval(), meta

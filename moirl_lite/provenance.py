@@ -120,12 +120,13 @@ def _plain(x):
 
 
 def write_results(path, results: dict, provenance_block: dict) -> Path:
-    """Write ``results`` plus its ``provenance`` as JSON (atomically)."""
+    """Write ``results`` plus its ``provenance`` as JSON, atomically (:func:`moirl_lite.files.atomic_path`)."""
+    from .files import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(_plain({"results": results, "provenance": provenance_block}), indent=1))
-    tmp.replace(path)
+    text = json.dumps(_plain({"results": results, "provenance": provenance_block}), indent=1)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
     return path
 
 

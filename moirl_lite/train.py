@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,74 +29,7 @@ from .agents.posterior import PreferenceAnnotator
 from .demos import Demonstrations
 from .envs.preference import PreferenceEnv, make_env
 from .evaluate import actor_policy, evaluate, summarize
-from .preferences import validate_preferences
-
-ALGOS = ("sac", "moiq", "moiq_pa", "iq", "bc")
-
-
-class TrainingDiverged(RuntimeError):
-    """A loss became NaN or infinite."""
-
-
-@dataclass
-class TrainConfig:
-    """Everything a run depends on. ``preferences`` are the training preferences ω_1..ω_n."""
-
-    algo: str = "moiq"
-    env_id: str = "moirl_lite/ContinuousDST-v0"
-    preferences: list = field(default_factory=lambda: [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]])
-    steps: int = 30_000  # environment steps (gradient steps for BC)
-    seed: int = 0
-    hidden: tuple = (256, 256)
-    batch_size: int = 256  # policy rows; MOIQ/IQ add as many expert rows
-    warmup: int = 1_000  # uniformly random actions before learning starts
-    buffer_size: int = 1_000_000
-    gamma: float = 0.99
-    tau: float = 0.005
-    # SAC
-    lr: float = 3e-4
-    alpha: float = 0.2  # SAC: initial temperature; MOIQ/IQ: fixed temperature
-    learn_alpha: bool = True
-    random_start: bool = False  # exploring starts (only ContinuousDST understands this)
-    # MOIQ / IQ
-    beta: float = 5.0
-    critic_lr: float = 3e-4
-    actor_lr: float = 3e-5
-    reg_alpha: float = 0.5
-    iq_loss: str = "value"
-    absorbing: bool = False  # DAC's absorbing state after termination (see agents.iq)
-    # MOIQ-PA (Algorithm 2): the posterior network P̂(ω|τ)
-    window: int | None = None  # steps per posterior window; None = the whole trajectory
-    posterior_lr: float = 1e-3
-    posterior_every: int = 1  # episodes between posterior updates (Algorithm 2: every episode)
-    posterior_steps: int = 1  # gradient steps per update
-    posterior_batch: int = 64  # windows per step, half expert and half agent
-    posterior_keep: int = 20  # the agent's most recent episodes kept per preference
-    posterior_pretrain: int = 200  # steps on the annotated demonstrations before training starts
-    expert_mix: str = "halves"  # "halves": Eq. 8's ½ρ_LE + ½ρ_e; "pooled": every demonstration weighs the same
-    obs_norm: str = "box"  # "box": a bounded box onto [-1, 1]; "demos": unbounded dims standardized (observation_bounds)
-    # bookkeeping
-    eval_every: int = 5_000
-    eval_episodes: int = 5
-    checkpoint_every: int = 5_000
-
-    def __post_init__(self):
-        if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}.")
-        if self.obs_norm not in ("box", "demos"):
-            raise ValueError(f"obs_norm must be 'box' or 'demos', got {self.obs_norm!r}.")
-        if self.expert_mix not in ("halves", "pooled"):
-            raise ValueError(f"expert_mix must be 'halves' or 'pooled', got {self.expert_mix!r}.")
-        self.preferences = validate_preferences(self.preferences).tolist()
-        self.hidden = tuple(int(h) for h in self.hidden)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def to_dict_json(self) -> dict:
-        """:meth:`to_dict` as a JSON round trip gives it (tuples become lists), to compare with a checkpoint's."""
-        return json.loads(json.dumps(self.to_dict(), sort_keys=True))
-
+from .train_config import ALGOS, TrainConfig, TrainingDiverged  # noqa: F401  (re-exported: the config of a run lives beside its loop)
 
 def _only_steps_grew(written: dict, config: TrainConfig) -> bool:
     """A checkpoint of this configuration with fewer ``steps`` can be continued (``steps`` is a budget, not a
@@ -199,9 +132,11 @@ def _eval_row(agent, config: TrainConfig, step: int) -> dict:
 
 
 def save_checkpoint(path: Path, state: dict) -> None:
-    tmp = path.with_suffix(".tmp")
-    torch.save(state, tmp)
-    tmp.replace(path)  # atomic: an interrupted save never leaves a half-written checkpoint
+    """Atomic: an interrupted save never leaves a half-written checkpoint (:func:`moirl_lite.files.atomic_path`)."""
+    from .files import atomic_path
+
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
 
 
 def load_checkpoint(path: Path) -> dict:
@@ -229,10 +164,17 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             raise ValueError(f"{config.algo} learns from demonstrations; pass demos=.")
         if demos.env_id != config.env_id:
             raise ValueError(f"Demonstrations are from {demos.env_id!r}, the run is on {config.env_id!r}.")
+        if config.algo != "moiq_pa" and not demos.annotated.all():  # only MOIQ-PA may infer hidden labels
+            raise ValueError(f"{config.algo} learns from every demonstration's label, but {int((~demos.annotated).sum())} "
+                             f"of {demos.n_episodes} are not annotated; train moiq_pa, or give it annotated "
+                             "demonstrations only (regime 'full' or 'as-is' on a fully annotated file).")
         if config.algo == "iq":  # IQ-Learn sees only its own preference's demonstrations
             if n != 1:
                 raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
-            demos = demos.select(np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1)))
+            mine = np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1))
+            if len(mine) == 0:
+                raise ValueError(f"No demonstration is labelled with IQ-Learn's preference {W[0].tolist()}.")
+            demos = demos.select(mine)
     # Built after IQ's demonstrations are chosen (its inputs are standardized by them) and before the
     # annotator, whose network would otherwise take the agent's draws from the torch generator.
     agent = build_agent(config, env.observation_space, env.action_space, demos)
@@ -268,9 +210,13 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     elapsed = lambda: elapsed_before + time.perf_counter() - start_time
     best = {"step": None, "score": -math.inf, "actor": None}
 
+    data_digest = demos.digest() if demos is not None else None  # what the run learns from: file and regime
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
     if ckpt_path is not None and ckpt_path.exists():
         state = load_checkpoint(ckpt_path)
+        if state.get("demos", data_digest) != data_digest:  # absent in checkpoints written before it was kept
+            raise ValueError(f"{ckpt_path} was trained on other demonstrations (another file, or another regime of "
+                             "the same file); use another run_dir, or the demonstrations it was started with.")
         written = {**TrainConfig(algo=config.algo).to_dict_json(), **json.loads(state["config"])}  # keys added later
         changed = written != config.to_dict_json()
         extending = changed and _only_steps_grew(written, config)
@@ -297,7 +243,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             return
         ckpt_path.parent.mkdir(parents=True, exist_ok=True)
         save_checkpoint(ckpt_path, {
-            "config": json.dumps(config.to_dict(), sort_keys=True), "step": step, "episode": episode,
+            "config": json.dumps(config.to_dict(), sort_keys=True), "demos": data_digest, "step": step, "episode": episode,
             "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
             "sampler_rng": sampler.get_state(), "numpy_rng": json.dumps(rng.bit_generator.state),
             "history": json.dumps(history), "losses": json.dumps(losses),
@@ -318,10 +264,10 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     while step < config.steps:
         if stop_after is not None and steps_this_call >= stop_after:
             break
-        if done:
-            if step - last_ckpt >= config.checkpoint_every:
-                checkpoint()
-                last_ckpt = step
+        if (done or config.algo == "bc") and step - last_ckpt >= config.checkpoint_every:  # BC has no episodes
+            checkpoint()
+            last_ckpt = step
+        if done and config.algo != "bc":
             pref = episode % n
             obs, _ = env.reset(seed=int(rng.integers(2**31)),
                                options={"preference": W[pref], **({"random_start": True} if config.random_start else {})})

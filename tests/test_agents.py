@@ -2,6 +2,8 @@
 
 import time
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -214,10 +216,13 @@ def test_same_seed_same_result(demos, algo):
     assert not torch.equal(params(a.agent), params(c.agent))
 
 
-@pytest.mark.parametrize("algo", ["moiq", "sac", "moiq_pa"])
+@pytest.mark.parametrize("algo", ["moiq", "sac", "moiq_pa", "iq", "bc"])
 def test_resume_equals_uninterrupted(demos, tmp_path, algo):
-    cfg = small(algo, posterior_pretrain=20, posterior_batch=8) if algo == "moiq_pa" else small(algo)
-    d = {"sac": None, "moiq": demos, "moiq_pa": annotation.subsample(demos, 2, 1)}[algo]
+    """Killed after 370 steps and run again, every algorithm ends where an uninterrupted run does (BC too:
+    it has no episodes, so it checkpoints between any two steps)."""
+    cfg = {"moiq_pa": small(algo, posterior_pretrain=20, posterior_batch=8),
+           "iq": small(algo, preferences=PREFS[:1])}.get(algo, small(algo))
+    d = {"sac": None, "moiq_pa": annotation.subsample(demos, 2, 1)}.get(algo, demos)
     whole = train(cfg, d, progress=False)
     part = train(cfg, d, run_dir=tmp_path, progress=False, stop_after=370)  # "killed" after 370 steps
     assert part.history == whole.history[:1]
@@ -228,7 +233,11 @@ def test_resume_equals_uninterrupted(demos, tmp_path, algo):
     assert torch.equal(params(resumed.agent), params(whole.agent))
     assert resumed.history == whole.history
     with pytest.raises(ValueError, match="different configuration"):
-        train(small(algo, beta=1.0), d, run_dir=tmp_path, progress=False)
+        train(replace(cfg, beta=1.0, seed=4), d, run_dir=tmp_path, progress=False)
+    if d is not None:  # the same settings on other demonstrations (another file, or another regime) are refused
+        other = d.select(np.arange(1, d.n_episodes))
+        with pytest.raises(ValueError, match="other demonstrations"):
+            train(cfg, other, run_dir=tmp_path, progress=False)
     if algo == "moiq_pa":
         assert all("posterior_accuracy" in h for h in resumed.history)
 

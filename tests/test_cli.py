@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from moirl_lite.cli import main
+from moirl_lite.cli import run
 from moirl_lite.demos import Demonstrations
 from moirl_lite.provenance import read_results
 
@@ -16,9 +16,9 @@ TINY = ["--steps", "300", "--warmup", "100", "--hidden", "16,16", "--batch-size"
 def test_expert_collect_train_evaluate(tmp_path):
     e = [tmp_path / f"e{i}.pt" for i in range(2)]
     for i, w in enumerate(["0.9,0.1", "0.1,0.9"]):
-        assert main(["train-expert", "--preference", w, "--seed", str(i), *TINY, "--out", str(e[i]),
+        assert run(["train-expert", "--preference", w, "--seed", str(i), *TINY, "--out", str(e[i]),
                      "--results", str(tmp_path / f"e{i}.json")]) == 0
-    main(["collect", "--experts", str(e[0]), str(e[1]), "--episodes", "2", "--out", str(tmp_path / "d.npz"),
+    run(["collect", "--experts", str(e[0]), str(e[1]), "--episodes", "2", "--out", str(tmp_path / "d.npz"),
           "--results", str(tmp_path / "d.json")])
     demos = Demonstrations.load(tmp_path / "d.npz")
     assert demos.n_episodes == 4
@@ -29,7 +29,7 @@ def test_expert_collect_train_evaluate(tmp_path):
     args = ["train", "--algo", "moiq", "--config", str(config), "--demos", str(tmp_path / "d.npz"), *TINY,
             "--run-dir", str(tmp_path / "run"), "--actor-out", str(tmp_path / "best.pt"),
             "--results", str(tmp_path / "m.json")]
-    main(args)
+    run(args)
     first = read_results(tmp_path / "m.json")
     prov = first["provenance"]
     assert prov["config"]["beta"] == 2.0 and prov["config"]["steps"] == 300  # file, then flags
@@ -37,12 +37,12 @@ def test_expert_collect_train_evaluate(tmp_path):
     assert set(prov) >= {"seed", "git", "wall_time_s", "machine", "versions", "written"}
     assert len(first["results"]["sweep"]["points"]) == 19
     assert (tmp_path / "run" / "checkpoint.pt").exists()
-    main(args)  # the finished checkpoint is resumed: same numbers, no new training
+    run(args)  # the finished checkpoint is resumed: same numbers, no new training
     again = read_results(tmp_path / "m.json")
     assert again["results"]["history"] == first["results"]["history"]
     assert again["results"]["final"] == first["results"]["final"]
 
-    main(["evaluate", "--actor", str(tmp_path / "best.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "1",
+    run(["evaluate", "--actor", str(tmp_path / "best.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "1",
           "--no-sweep", "--results", str(tmp_path / "ev.json")])
     ev = read_results(tmp_path / "ev.json")["results"]["scores"]
     assert ev["normalized_return"] == pytest.approx(first["results"]["best"]["normalized_return"])
@@ -50,7 +50,7 @@ def test_expert_collect_train_evaluate(tmp_path):
     from moirl_lite.nets import load_actor
     from moirl_lite.replay import check_replay, weights_digest
 
-    main(["replay", "--actor", str(tmp_path / "best.pt"), "--episodes", "2", "--seed", "7",
+    run(["replay", "--actor", str(tmp_path / "best.pt"), "--episodes", "2", "--seed", "7",
           "--results", str(tmp_path / "rp.json")])
     record = read_results(tmp_path / "rp.json")["results"]["replay"]
     best, _ = load_actor(tmp_path / "best.pt")
@@ -62,14 +62,14 @@ def test_expert_collect_train_evaluate(tmp_path):
 def test_bad_demo_file_is_a_clear_error(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip file")
     with pytest.raises(ValueError, match="not a readable demonstration file"):
-        main(["train", "--algo", "bc", "--demos", str(tmp_path / "junk.npz"), *TINY])
+        run(["train", "--algo", "bc", "--demos", str(tmp_path / "junk.npz"), *TINY])
 
 
 def test_collect_is_seeded(tmp_path):
     e = tmp_path / "e.pt"
-    main(["train-expert", "--preference", "0.5,0.5", *TINY, "--out", str(e)])
+    run(["train-expert", "--preference", "0.5,0.5", *TINY, "--out", str(e)])
     for k in (1, 2):
-        main(["collect", "--experts", str(e), "--episodes", "3", "--seed", "7", "--out", str(tmp_path / f"d{k}.npz")])
+        run(["collect", "--experts", str(e), "--episodes", "3", "--seed", "7", "--out", str(tmp_path / f"d{k}.npz")])
     a, b = (Demonstrations.load(tmp_path / f"d{k}.npz") for k in (1, 2))
     np.testing.assert_array_equal(a.act, b.act)
 
@@ -86,7 +86,7 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     prefs = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
     concatenate(*[collect_demonstrations(scripted, ENV_ID, w, 10, seed=i) for i, w in enumerate(prefs)]
                 ).save(tmp_path / "d.npz")
-    main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "noisy",
+    run(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "noisy",
           "--window", "10", "--disentangle", "3", "--no-sweep", "--actor-out", str(tmp_path / "pa.pt"),
           "--results", str(tmp_path / "pa.json")])
     out = read_results(tmp_path / "pa.json")
@@ -108,21 +108,21 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
         normalized_mutual_info_score(np.repeat(truth, counts), np.repeat(pred, counts)))  # the NMI of its own table
     # the saved best network measured again from the file: the same sampled episodes and classifier
     true = "0.9,0.1;0.5,0.5;0.1,0.9"
-    main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
+    run(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
           "--true-preferences", true, "--results", str(tmp_path / "again.json")])
     again = read_results(tmp_path / "again.json")["results"]["disentanglement"]
     assert again == res["disentanglement"] and again["policy"] == "sampled"
-    main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
+    run(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
           "--true-preferences", true, "--policy", "mean", "--results", str(tmp_path / "mean.json")])
     mean = read_results(tmp_path / "mean.json")
     assert mean["provenance"]["config"]["preferences"] == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
     C = np.asarray(mean["results"]["disentanglement"]["confusion"])
     assert C.sum() == 9 and ((C > 0).sum(1) == 1).all()  # fixed start, mean action: one episode thrice
     with pytest.raises(ValueError, match="true-preferences"):
-        main(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"),
+        run(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"),
               "--true-preferences", "0.9,0.1;0.1,0.9"])
     with pytest.raises(ValueError, match="regime"):
-        main(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "lots"])
+        run(["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--regime", "lots"])
 
 
 def test_mujoco_pipeline_three_objectives_and_render(tmp_path):
@@ -130,11 +130,11 @@ def test_mujoco_pipeline_three_objectives_and_render(tmp_path):
     prefs = ["0.8,0.1,0.1", "0.1,0.1,0.8"]
     e = [tmp_path / f"e{i}.pt" for i in range(2)]
     for i, w in enumerate(prefs):
-        main(["train-expert", "--env-id", "mo-hopper-v5", "--preference", w, "--seed", str(i), *TINY, "--out", str(e[i])])
-    main(["collect", "--experts", *map(str, e), "--episodes", "2", "--deterministic", "--out", str(tmp_path / "d.npz")])
+        run(["train-expert", "--env-id", "mo-hopper-v5", "--preference", w, "--seed", str(i), *TINY, "--out", str(e[i])])
+    run(["collect", "--experts", *map(str, e), "--episodes", "2", "--deterministic", "--out", str(tmp_path / "d.npz")])
     demos = Demonstrations.load(tmp_path / "d.npz", env_id="mo-hopper-v5")
     assert demos.n_episodes == 4 and demos.reward.shape[1] == 3
-    main(["train", "--algo", "moiq", "--env-id", "mo-hopper-v5", "--iq-loss", "v0", "--absorbing",
+    run(["train", "--algo", "moiq", "--env-id", "mo-hopper-v5", "--iq-loss", "v0", "--absorbing",
           "--preferences", ";".join(prefs), "--demos", str(tmp_path / "d.npz"), *TINY,
           "--actor-out", str(tmp_path / "best.pt"), "--results", str(tmp_path / "m.json")])
     out = read_results(tmp_path / "m.json")["results"]
@@ -143,7 +143,7 @@ def test_mujoco_pipeline_three_objectives_and_render(tmp_path):
     from moirl_lite.metrics import hypervolume
 
     assert out["sweep"]["hv"] == pytest.approx(hypervolume(out["sweep"]["points"], HV_REFERENCE["mo-hopper-v5"]))
-    main(["render", "--actor", str(tmp_path / "best.pt"), "--steps", "8", "--every", "4",
+    run(["render", "--actor", str(tmp_path / "best.pt"), "--steps", "8", "--every", "4",
           "--out", str(tmp_path / "gait.gif"), "--results", str(tmp_path / "r.json")])
     rendered = read_results(tmp_path / "r.json")["results"]
     assert sorted(p.rsplit("/", 1)[-1] for p in rendered) == ["gait_0.gif", "gait_1.gif"]
@@ -155,7 +155,7 @@ def test_train_expert_keep_best_saves_the_best_evaluation(tmp_path):
 
     from moirl_lite.nets import load_actor
 
-    main(["train-expert", "--preference", "0.9,0.1", *TINY, "--eval-every", "100", "--keep-best",
+    run(["train-expert", "--preference", "0.9,0.1", *TINY, "--eval-every", "100", "--keep-best",
           "--run-dir", str(tmp_path / "run"), "--out", str(tmp_path / "e.pt"), "--results", str(tmp_path / "e.json")])
     res = read_results(tmp_path / "e.json")
     history, best_step = res["results"]["history"], res["results"]["best_step"]

@@ -105,3 +105,83 @@ def test_nan_in_demos_is_refused(demos):
                        next_obs=demos.next_obs, terminated=demos.terminated, truncated=demos.truncated,
                        lengths=demos.lengths, preference=demos.preference, label=demos.label,
                        annotated=demos.annotated)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Fuzzing the loader: whatever the bytes, the outcome is a valid Demonstrations or a DemoFileError
+
+import io  # noqa: E402
+import tempfile  # noqa: E402
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from moirl_lite.demos import DemoFileError  # noqa: E402
+
+_FUZZ = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _real_file() -> bytes:
+    def scripted(obs, pref):
+        return np.array([0.999, 0.0] if obs[0] < 1 + 8 * pref[0] else [0.0, 0.999], np.float32)
+
+    from moirl_lite.demos import collect_demonstrations
+    from moirl_lite.envs.continuous_dst import ENV_ID
+
+    with tempfile.TemporaryDirectory() as d:
+        collect_demonstrations(scripted, ENV_ID, [0.5, 0.5], episodes=2).save(f"{d}/d.npz")
+        return open(f"{d}/d.npz", "rb").read()
+
+
+REAL = _real_file()
+with np.load(io.BytesIO(REAL), allow_pickle=False) as _data:
+    REAL_ARRAYS = {k: _data[k] for k in _data.files}
+
+
+def _load_bytes(data: bytes):
+    with tempfile.TemporaryDirectory() as d:
+        path = f"{d}/f.npz"
+        with open(path, "wb") as fh:
+            fh.write(data)
+        try:
+            demos = Demonstrations.load(path)
+        except DemoFileError:
+            return None
+    demos.validate()  # what loads is valid
+    return demos
+
+
+@_FUZZ
+@given(st.binary(max_size=3000))
+def test_random_bytes_load_or_raise_a_demo_file_error(data):
+    _load_bytes(data)
+
+
+@_FUZZ
+@given(st.integers(0, len(REAL)), st.binary(max_size=64))
+def test_truncated_and_corrupted_real_files_load_or_raise_a_demo_file_error(cut, junk):
+    _load_bytes(REAL[:cut])
+    _load_bytes(REAL[:cut] + junk + REAL[cut + len(junk):])
+
+
+_ARRAYS = st.one_of(
+    st.integers(-3, 5).map(np.int64), st.booleans().map(np.bool_), st.text(max_size=5).map(np.str_),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), max_size=12).map(lambda v: np.array(v, np.float32)),
+    st.lists(st.integers(-2, 200), max_size=6).map(lambda v: np.array(v, np.int64)),
+    st.lists(st.booleans(), max_size=40).map(lambda v: np.array(v, np.bool_)),
+    st.lists(st.floats(-2, 2), min_size=0, max_size=12).map(lambda v: np.array(v, np.float64).reshape(-1, 2)
+                                                            if len(v) % 2 == 0 else np.array(v)),
+)
+
+
+@_FUZZ
+@given(st.sampled_from(sorted(REAL_ARRAYS)), _ARRAYS, st.booleans())
+def test_mutated_arrays_load_or_raise_a_demo_file_error(key, value, drop):
+    arrays = dict(REAL_ARRAYS)
+    if drop:
+        del arrays[key]
+    else:
+        arrays[key] = value
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    _load_bytes(buf.getvalue())

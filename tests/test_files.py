@@ -49,7 +49,7 @@ class Evil:
 
 def test_pickled_code_in_weights_is_refused(tmp_path):
     torch.save({"actor": Evil(), "meta": "{}"}, tmp_path / "evil.pt")
-    with pytest.raises(pickle.UnpicklingError):
+    with pytest.raises(ValueError, match="not a saved actor .UnpicklingError"):
         load_actor(tmp_path / "evil.pt")
     with pytest.raises(pickle.UnpicklingError):
         load_checkpoint(tmp_path / "evil.pt")
