@@ -25,6 +25,7 @@ sphinx:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true
+    nb_render_markdown_format: gfm  # tables in cells' Markdown output (the default, commonmark, has none)
     html_theme_options:
       use_download_button: true
       use_repository_button: false

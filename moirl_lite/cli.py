@@ -156,6 +156,8 @@ def cmd_collect(args) -> dict:
 
 
 def cmd_train(args) -> dict:
+    import numpy as np
+
     from . import annotation
 
     overrides = {"algo": args.algo}
@@ -163,10 +165,18 @@ def cmd_train(args) -> dict:
         overrides["preferences"] = _preferences(args.preferences)
     config = _config(args, **overrides)
     all_demos = _load_demos(args.demos, config.env_id)
+    if len(config.preferences[0]) != all_demos.reward_dim:
+        raise ValueError(f"--preferences have {len(config.preferences[0])} objectives; {config.env_id} has "
+                         f"{all_demos.reward_dim}.")
     true_prefs = config.preferences
     demos = annotation.apply_regime(all_demos, args.regime, config.seed)
     if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
         config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
+    if config.algo != "iq" and demos.annotated.any():  # every label a learner reads must be a training preference
+        try:
+            demos.select(np.flatnonzero(demos.annotated)).preference_index(config.preferences, "label")
+        except ValueError as err:
+            raise ValueError(f"--demos {args.demos}: {err}") from None
     from .experiment import actor_disentanglement, actor_meta, best_network, learn_from_demos
     from .nets import save_actor
     from .replay import weights_digest

@@ -80,6 +80,11 @@ def record_replay(actor, env_id: str, preferences, episodes: int, seed: int) -> 
             **replay_episodes(actor, env_id, preferences, episodes, seed)}
 
 
+def mean_scalar_returns(episodes: dict) -> list[float]:
+    """Mean ωᵀR per preference of :func:`replay_episodes`' output (or a replay record)."""
+    return _scalar(episodes).mean(1).tolist()
+
+
 def _scalar(episodes: dict) -> np.ndarray:
     """ωᵀR per preference and episode, ``(P, E)``."""
     R, W = np.asarray(episodes["vector_returns"], dtype=float), np.asarray(episodes["preferences"], dtype=float)

@@ -283,6 +283,14 @@ def test_exact_replay_catches_a_changed_episode_and_statistical_replay_a_changed
     assert same["ok"] and same["z"] == 0 and not moved["ok"]  # 50 x-return is many standard errors of this expert
 
 
+def test_mean_scalar_returns_weigh_each_preferences_episodes_by_its_own_weights():
+    from moirl_lite.replay import mean_scalar_returns
+
+    episodes = {"preferences": [[1.0, 0.0], [0.25, 0.75]],
+                "vector_returns": [[[2.0, -4.0], [4.0, -4.0]], [[8.0, 0.0], [0.0, -4.0]]]}
+    assert mean_scalar_returns(episodes) == pytest.approx([3.0, 0.5 * (2.0 - 3.0)])
+
+
 def test_digests_tell_networks_and_arithmetic_apart():
     import torch
 
