@@ -280,7 +280,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             if step < config.warmup:
                 action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
             else:
-                with torch.no_grad():
+                with torch.inference_mode():  # acting needs no autograd bookkeeping
                     action = agent.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None],
                                                 torch.as_tensor(W[pref], dtype=torch.float32)[None])[0][0].numpy()
             next_obs, _, terminated, truncated, step_info = env.step(action)

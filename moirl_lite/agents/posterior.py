@@ -92,7 +92,7 @@ def predict_trajectories(net: PosteriorNet, obs, act, lengths, window: int | Non
     starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
     windows = trajectory_windows(lengths, window)
     o, a, m = pack_windows(np.asarray(obs), np.asarray(act), starts, windows)
-    with torch.no_grad():
+    with torch.inference_mode():
         logp = torch.log_softmax(net(o, a, m), -1).numpy()
     out = np.zeros((len(lengths), logp.shape[1]))
     np.add.at(out, windows[:, 0], logp)
