@@ -2,6 +2,8 @@
 
 import pytest
 
+import moirl_lite  # noqa: F401  (sets the numerics mode before any test module imports torch)
+
 
 @pytest.fixture
 def one_torch_thread():
