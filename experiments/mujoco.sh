@@ -3,6 +3,8 @@
 #   MOIQ (beta = 5 and 0), MOIQ-PA in the low-annotation regime, IQ-Learn per preference and BC,
 #   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all five);
 #   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps);
+#   ALGOS=moiq_actor_lr: MOIQ (beta = 5) with actor learning rate 3e-4 instead of 3e-5, one change at a time
+#   (the diagnosis of the locomotion issue; results/mujoco/<env>/ablation/).
 #   ALGOS=moiq_300k continues each seed's finished 100k MOIQ run (beta = 5) to 300k steps, in its own run
 #   directory and results file (the budget check of Chapter 6.4; run ALGOS=moiq first).
 # Budget (configs/mujoco/*.json): 100k environment steps per run, 128x128 networks; IQ-Learn gets 100k per
@@ -58,6 +60,9 @@ for env in $ENVS; do
               j=$((j + 1))
             done ;;
         bc) add bc_seed$seed --algo bc --config configs/mujoco/bc.json --preferences "'${PREFS[$env]}'" ;;
+        moiq_actor_lr) mkdir -p "$R/ablation"  # the locomotion diagnosis: the paper's actor learning rate, 10x ours
+            add ablation/moiq_beta5_actor_lr3e-4_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 \
+                --actor-lr 3e-4 --preferences "'${PREFS[$env]}'" --no-sweep ;;
       esac
     done
   done
