@@ -26,8 +26,8 @@ import torch
 
 from .evaluate import actor_policy, evaluate
 
-#: Standard errors a statistical replay may differ by. Measured on 36 (network, preference) pairs of the shipped
-#: MuJoCo networks, MKL's default dispatch against its AVX2 branch on one AMD machine: |z| ≤ 2.2.
+#: Standard errors a statistical replay may differ by. Measured on the 36 (network, preference) pairs of the
+#: shipped MuJoCo networks, MKL's default dispatch against its AVX2 branch on one AMD machine: |z| ≤ 3.0.
 Z_TOLERANCE = 5.0
 
 
