@@ -109,8 +109,10 @@ def check_config(config: TrainConfig) -> None:
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
                 raise ValueError(f"{f.name} must be a finite number, got {value!r}.")
             setattr(config, f.name, value := float(value))
-        if kind == "str" and value not in _CHOICES.get(f.name, (value,)) or kind == "str" and not isinstance(value, str):
-            raise ValueError(f"{f.name} must be one of {_CHOICES.get(f.name)}, got {value!r}.")
+        if kind == "str" and not isinstance(value, str):
+            raise ValueError(f"{f.name} must be a string, got {value!r}.")
+        if f.name in _CHOICES and value not in _CHOICES[f.name]:
+            raise ValueError(f"{f.name} must be one of {_CHOICES[f.name]}, got {value!r}.")
         if f.name in _RANGES:
             low, high, closed = _RANGES[f.name]
             if value < low or (value == low and not closed) or (high is not None and value > high):
@@ -123,7 +125,7 @@ def check_config(config: TrainConfig) -> None:
     if (not isinstance(hidden, (list, tuple)) or not hidden
             or any(isinstance(h, bool) or not isinstance(h, numbers.Integral) or h < 1 for h in hidden)):
         raise ValueError(f"hidden must be a list of layer widths >= 1, e.g. [256, 256]; got {hidden!r}.")
-    if not isinstance(config.preferences, (list, tuple)) or not config.preferences:
+    if isinstance(config.preferences, (str, bytes, dict)) or not len(config.preferences):
         raise ValueError(f"preferences must be a list of preference vectors, got {config.preferences!r}.")
     if config.algo in ("sac", "moiq", "moiq_pa", "iq") and config.warmup >= config.steps:
         raise ValueError(f"warmup ({config.warmup}) must be smaller than steps ({config.steps}): "

@@ -171,3 +171,25 @@ def test_plot_projections_draws_each_edges_two_moving_objectives():
     assert axes[1].get_xlabel() == "h return" and axes[1].get_ylabel() == "c return"
     with pytest.raises(ValueError, match="return vectors"):
         plot_projections(points[:20], W)
+
+
+@pytest.mark.parametrize("bad, key", [
+    ({"absorbing": "false"}, "absorbing"), ({"steps": 1.5}, "steps"), ({"alpha": -0.1}, "alpha"),
+    ({"gamma": 1.5}, "gamma"), ({"hidden": [64, 0]}, "hidden"), ({"buffer_size": 10}, "buffer_size"),
+    ({"warmup": 30_000}, "warmup"), ({"iq_loss": "chi"}, "iq_loss"), ({"env_id": 3}, "env_id"),
+    ({"window": 0}, "window"), ({"eval_episodes": 0}, "eval_episodes"), ({"lr": float("nan")}, "lr"),
+])
+def test_train_config_names_the_setting_it_refuses(bad, key):
+    from moirl_lite.train_config import TrainConfig
+
+    with pytest.raises(ValueError, match=f"^{key}"):
+        TrainConfig(**bad)
+
+
+def test_train_config_refuses_unknown_keys_and_keeps_numpy_numbers():
+    from moirl_lite.train_config import config_from_dict
+
+    with pytest.raises(ValueError, match="unknown setting 'betta'"):
+        config_from_dict({"betta": 5})
+    config = config_from_dict({"steps": np.int64(5000), "beta": np.float32(2), "hidden": [np.int64(8)]})
+    assert type(config.steps) is int and type(config.beta) is float and config.hidden == (8,)
