@@ -69,6 +69,13 @@ def test_moirl_reaches_every_expert_within_ten_rounds(seed):
     assert [dst.cell(s) for s in last.end_states] == experts.targets
     first = result.history[0]
     assert np.any(experts.normalized(first.vector_returns) < 0.99)  # it is learned, not given
+    # the soft policies the agents train are scored too, exactly, and they wander: below the greedy reading
+    soft = episode_statistics(dst.mdp, result.policies[0], MOIRLConfig().horizon)
+    np.testing.assert_allclose(last.soft_vector_returns[0], soft.vector_return)
+    assert result.lengths("soft")[-1][0] == pytest.approx(soft.length)
+    assert np.all(result.scalarized_returns("soft")[-1] < result.scalarized_returns("greedy")[-1])
+    with pytest.raises(ValueError, match="greedy' or 'soft"):
+        result.scalarized_returns("mean")
 
 
 def test_plain_linear_objective_oscillates():

@@ -62,15 +62,18 @@ class MOIRLConfig:
 @dataclass(frozen=True)
 class RoundRecord:
     """What one round left: per agent the exact undiscounted vector return, episode length and end state
-    of its greedy policy; ADMM's residuals; how far the consensus reward moved."""
+    of its greedy policy (how a trained agent is deployed), the same for the soft policy it trains (α > 0
+    wanders, so it scores lower); ADMM's residuals; how far the consensus reward moved."""
 
-    vector_returns: np.ndarray  # (n, d)
-    lengths: np.ndarray  # (n,)
-    end_states: np.ndarray  # (n,) most likely state the episode ends in
+    vector_returns: np.ndarray  # (n, d), greedy policy
+    lengths: np.ndarray  # (n,), greedy policy
+    end_states: np.ndarray  # (n,) most likely state the greedy episode ends in
     primal_residuals: list[float]
     dual_residuals: list[float]
     admm_converged: bool
     reward_change: float
+    soft_vector_returns: np.ndarray | None = None  # (n, d), the soft (Boltzmann) policy soft RL returns
+    soft_lengths: np.ndarray | None = None  # (n,)
 
 
 @dataclass
@@ -83,12 +86,23 @@ class MOIRLResult:
     greedy_policies: list[np.ndarray]
     history: list[RoundRecord] = field(default_factory=list)
 
-    def scalarized_returns(self) -> np.ndarray:
-        """ω_iᵀ G_i per round and agent, shaped (rounds, n)."""
-        return np.array([np.sum(rec.vector_returns * self.preferences, axis=1) for rec in self.history])
+    def scalarized_returns(self, policy: str = "greedy") -> np.ndarray:
+        """ω_iᵀ G_i per round and agent, shaped (rounds, n), of the ``greedy`` or the ``soft`` policy."""
+        return np.array([np.sum(self._returns(rec, policy) * self.preferences, axis=1) for rec in self.history])
 
-    def lengths(self) -> np.ndarray:
-        return np.array([rec.lengths for rec in self.history])
+    def lengths(self, policy: str = "greedy") -> np.ndarray:
+        """Expected episode length per round and agent, of the ``greedy`` or the ``soft`` policy."""
+        return np.array([rec.lengths if _which(policy) == "greedy" else rec.soft_lengths for rec in self.history])
+
+    @staticmethod
+    def _returns(rec: RoundRecord, policy: str) -> np.ndarray:
+        return rec.vector_returns if _which(policy) == "greedy" else rec.soft_vector_returns
+
+
+def _which(policy: str) -> str:
+    if policy not in ("greedy", "soft"):
+        raise ValueError(f"policy must be 'greedy' or 'soft', got {policy!r}.")
+    return policy
 
 
 def greedy_policy(mdp: TabularMOMDP, Q: np.ndarray) -> np.ndarray:
@@ -138,6 +152,7 @@ def moirl(
         r_bar, duals = admm.r_bar, admm.duals
         policies, greedy, stats = zip(*(_solve_and_score(mdp, r_bar @ w, config.alpha, config.horizon) for w in W))
         rho = [decision_occupancy(mdp, pi) for pi in policies]
+        soft = [episode_statistics(mdp, pi, config.horizon) for pi in policies]
         history.append(RoundRecord(
             vector_returns=np.array([s.vector_return for s in stats]),
             lengths=np.array([s.length for s in stats]),
@@ -146,6 +161,8 @@ def moirl(
             dual_residuals=admm.dual_residuals,
             admm_converged=admm.converged,
             reward_change=change,
+            soft_vector_returns=np.array([s.vector_return for s in soft]),
+            soft_lengths=np.array([s.length for s in soft]),
         ))
     return MOIRLResult(reward=r_bar, preferences=W, policies=list(policies), greedy_policies=list(greedy),
                        history=history)
