@@ -4,7 +4,8 @@
 #   for each environment in ENVS and each seed in SEEDS; ALGOS picks a subset (default: all five);
 #   ALGOS=moiq_rawobs adds the ablation of Chapter 6.3 (raw observations, 60k steps);
 #   ALGOS=moiq_actor_lr: MOIQ (beta = 5) with actor learning rate 3e-4 instead of 3e-5, one change at a time
-#   (the diagnosis of the locomotion issue; results/mujoco/<env>/ablation/).
+#   (the diagnosis of the locomotion issue; results/mujoco/<env>/ablation/); ALGOS=moiq_value_loss: the 'value'
+#   IQ-Learn loss instead of the task's (Hopper and Walker use 'v0').
 #   ALGOS=moiq_300k continues each seed's finished 100k MOIQ run (beta = 5) to 300k steps, in its own run
 #   directory and results file (the budget check of Chapter 6.4; run ALGOS=moiq first).
 # Budget (configs/mujoco/*.json): 100k environment steps per run, 128x128 networks; IQ-Learn gets 100k per
@@ -38,7 +39,7 @@ for env in $ENVS; do
   for seed in $SEEDS; do
     add() {  # name, then the rest of the command line; $pre, if set, runs first in the same job
       local name=$1; shift
-      [ -f "$R/$name.json" ] || echo "${pre:-}$CLI train $* $common --seed $seed --run-dir $RUNS/$name --results $R/$name.json" >> "$jobs"
+      [ -f "$R/$name.json" ] || echo "${pre:-}$CLI train $common $* --seed $seed --run-dir $RUNS/$name --results $R/$name.json" >> "$jobs"  # a job's own flags win
     }
     for algo in $ALGOS; do
       case $algo in
@@ -63,6 +64,9 @@ for env in $ENVS; do
         moiq_actor_lr) mkdir -p "$R/ablation"  # the locomotion diagnosis: the paper's actor learning rate, 10x ours
             add ablation/moiq_beta5_actor_lr3e-4_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 \
                 --actor-lr 3e-4 --preferences "'${PREFS[$env]}'" --no-sweep ;;
+        moiq_value_loss) mkdir -p "$R/ablation"  # the other IQ-Learn variant ('value' where the task uses 'v0')
+            add ablation/moiq_beta5_value_loss_seed$seed --algo moiq --config configs/mujoco/moiq.json --beta 5 \
+                --preferences "'${PREFS[$env]}'" --no-sweep --iq-loss value ;;
       esac
     done
   done
