@@ -61,10 +61,10 @@ def _config(args, **overrides) -> TrainConfig:
         if flag is not None:
             values[f.name] = flag
     values.update(overrides)
+    source = f"--config {args.config}" if getattr(args, "config", None) else "the flags"
     try:
-        return config_from_dict(values, f"--config {args.config}" if getattr(args, "config", None) else "the settings")
+        return config_from_dict(values, source)
     except ValueError as err:
-        source = f"--config {args.config}" if getattr(args, "config", None) else "the flags"
         raise ValueError(str(err) if str(err).startswith(source) else f"{source}: {err}") from None
 
 
@@ -72,10 +72,7 @@ def _spaces(env_id: str) -> dict:
     """The observation, action and reward sizes of an environment, to check data against (Chapter 4)."""
     from .envs.preference import make_env
 
-    try:
-        env = make_env(env_id)
-    except Exception as err:  # gymnasium raises its own error types for an unknown or malformed id
-        raise ValueError(f"env_id {env_id!r}: not an environment this library knows ({type(err).__name__}).") from None
+    env = make_env(env_id)
     dims = {"obs_dim": env.observation_space.shape[0], "act_dim": env.action_space.shape[0],
             "reward_dim": env.unwrapped.reward_space.shape[0]}
     env.close()
@@ -117,7 +114,6 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
 def cmd_train_expert(args) -> dict:
     config = _config(args, algo="sac", preferences=_preferences(args.preference, "--preference"),
                      random_start=not args.fixed_start)
-    _spaces(config.env_id)
     from .experiment import actor_meta, best_network, save_trained_actor
     from .nets import save_actor
     from .train import train
@@ -185,12 +181,13 @@ def cmd_train(args) -> dict:
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs,
                                    test_episodes=args.test_episodes)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
+    best = best_network(result)  # what the results' "best" scores and sweep describe
     if args.disentangle:  # Table 1: NMI/ENT of the best network's sampled episodes, classified by a net fitted to all demos
-        out["disentanglement"] = actor_disentanglement(best_network(result), all_demos, config.preferences, true_prefs,
+        out["disentanglement"] = actor_disentanglement(best, all_demos, config.preferences, true_prefs,
                                                        args.disentangle, seed=config.seed)
-    if args.actor_out:  # the best network (what the results' "best" scores and sweep describe)
-        save_actor(best_network(result), args.actor_out, actor_meta(config))
-        out["actor_weights"] = weights_digest(best_network(result))  # which network the file holds (moirl_lite.replay)
+    if args.actor_out:
+        save_actor(best, args.actor_out, actor_meta(config))
+        out["actor_weights"] = weights_digest(best)  # which network the file holds (moirl_lite.replay)
     return {"config": {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}, "results": out}
 
 

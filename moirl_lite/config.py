@@ -57,15 +57,20 @@ def seed_everything(seed: int) -> np.random.Generator:
 NUMERICS_MODES = ("portable", "native")
 
 
-def _cpu_flags() -> set[str]:
+def cpuinfo(field: str) -> str | None:
+    """The first ``field`` line of ``/proc/cpuinfo`` (Linux), e.g. ``model name`` or ``flags``; None elsewhere."""
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("flags"):
-                    return set(line.split(":", 1)[1].split())
+                if line.startswith(field):
+                    return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return set()
+    return None
+
+
+def _cpu_flags() -> set[str]:
+    return set((cpuinfo("flags") or "").split())
 
 
 def numerics_mode() -> str:

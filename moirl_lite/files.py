@@ -49,13 +49,7 @@ def check_output(path, flag: str, inputs: dict[str, Path] | None = None) -> Path
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{flag} {path}: is a folder; give a file name.")
-    for parent in p.absolute().parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ValueError(f"{flag} {path}: {parent} is a file, so it cannot hold {p.name}.")
-            if not os.access(parent, os.W_OK):
-                raise ValueError(f"{flag} {path}: {parent} is not writable.")
-            break
+    _check_parents(p, flag, p.name)
     for other, q in (inputs or {}).items():
         if p.exists() and q.exists() and p.resolve() == q.resolve() or p.absolute() == q.absolute():
             raise ValueError(f"{flag} {path} is also the input {other}; refusing to overwrite an input.")
@@ -67,9 +61,14 @@ def check_folder(path, flag: str) -> Path:
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ValueError(f"{flag} {path}: is a file, not a folder.")
-    for parent in p.absolute().parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ValueError(f"{flag} {path}: {parent} is a file, so it cannot hold the folder.")
-            break
+    _check_parents(p, flag, "the folder")
     return p
+
+
+def _check_parents(p: Path, flag: str, what: str) -> None:
+    """The nearest existing parent of ``p`` must be a writable folder."""
+    parent = next(q for q in p.absolute().parents if q.exists())
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {p}: {parent} is a file, so it cannot hold {what}.")
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"{flag} {p}: {parent} is not writable.")

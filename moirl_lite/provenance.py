@@ -36,14 +36,9 @@ def git_commit() -> dict:
 
 def cpu_model() -> str:
     """The processor's name (``/proc/cpuinfo``'s model name on Linux), e.g. ``AMD EPYC``."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    from .config import cpuinfo
+
+    return cpuinfo("model name") or platform.processor() or platform.machine()
 
 
 #: MKL's names for the values ``mkl_cbwr_get(MKL_CBWR_BRANCH)`` returns (mkl_cbwr.h).

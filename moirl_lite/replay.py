@@ -92,40 +92,37 @@ def _scalar(episodes: dict) -> np.ndarray:
 
 
 def compare_statistically(now: dict, recorded: dict, z: float = Z_TOLERANCE) -> list[dict]:
-    """Per preference: the mean ωᵀ-return now and recorded, Welch's z of their difference, and whether
-    |z| ≤ ``z`` (a floor of 1e-6 of the return keeps identical deterministic episodes comparable)."""
-    a, b = _scalar(now), _scalar(recorded)
+    """Per preference: the mean ωᵀ-return now and recorded, Welch's z of their difference, and whether |z| ≤ ``z``."""
     rows = []
-    for w, x, y in zip(recorded["preferences"], a, b):
+    for w, x, y in zip(recorded["preferences"], _scalar(now), _scalar(recorded)):
         se = np.sqrt(x.var(ddof=1) / len(x) + y.var(ddof=1) / len(y)) if min(len(x), len(y)) > 1 else 0.0
-        se = max(se, 1e-6 * (1 + abs(y.mean())))
-        score = float((x.mean() - y.mean()) / se)
-        rows.append({"preference": w, "now": float(x.mean()), "recorded": float(y.mean()), "z": score,
-                     "ok": abs(score) <= z})
+        rows.append(_z_row(w, x.mean(), y, se, z))
     return rows
+
+
+def _z_row(w, now: float, recorded: np.ndarray, se: float, z: float) -> dict:
+    """One preference's comparison; a floor of 1e-6 of the return keeps identical deterministic episodes
+    comparable."""
+    se = max(se, 1e-6 * (1 + abs(recorded.mean())))
+    score = float((now - recorded.mean()) / se)
+    return {"preference": w, "now": float(now), "recorded": float(recorded.mean()), "z": score, "ok": abs(score) <= z}
 
 
 def compare_to_means(means, recorded: dict, z: float = Z_TOLERANCE) -> list[dict]:
     """:func:`compare_statistically` for a run that kept only its mean vector return per preference (a results
     file's ``test``): the recorded episodes' spread stands for both sides."""
-    b = _scalar(recorded)
     x = np.einsum("pd,pd->p", np.asarray(means, dtype=float), np.asarray(recorded["preferences"], dtype=float))
-    rows = []
-    for w, m, y in zip(recorded["preferences"], x, b):
-        se = max(np.sqrt(2 * y.var(ddof=1) / len(y)), 1e-6 * (1 + abs(y.mean())))
-        score = float((m - y.mean()) / se)
-        rows.append({"preference": w, "now": float(m), "recorded": float(y.mean()), "z": score, "ok": abs(score) <= z})
-    return rows
+    return [_z_row(w, m, y, np.sqrt(2 * y.var(ddof=1) / len(y)), z)
+            for w, m, y in zip(recorded["preferences"], x, _scalar(recorded))]
 
 
 def check_replay(actor, record: dict, exact: bool | None = None, exact_episodes: int = 2) -> dict:
     """Replay ``actor`` against a replay ``record`` (see the module docstring). ``exact=None`` takes the exact
     path where this process reproduces the record's action digest, the statistical one otherwise; ``True`` or
     ``False`` forces one. Returns ``{"path", "problems", "rows", "ok"}``; ``problems`` says what failed, in words."""
-    problems = []
-    if weights_digest(actor) != record["weights"]:
-        problems.append(f"the weights are not the recorded network's (digest {weights_digest(actor)}, "
-                        f"recorded {record['weights']})")
+    problems, weights = [], weights_digest(actor)
+    if weights != record["weights"]:
+        problems.append(f"the weights are not the recorded network's (digest {weights}, recorded {record['weights']})")
     prefs = record["preferences"]
     same_arithmetic = action_digest(actor, prefs) == record["actions"]
     path = ("exact" if same_arithmetic else "statistical") if exact is None else ("exact" if exact else "statistical")

@@ -27,7 +27,10 @@ def make_env(env_id: str, **kwargs) -> gym.Env:
     register_envs()
     register_mujoco_envs()
     kwargs.setdefault("disable_env_checker", True)
-    return gym.make(env_id, **kwargs)
+    try:
+        return gym.make(env_id, **kwargs)
+    except gym.error.Error as err:  # unknown, malformed or deprecated ids: the user's input, so a ValueError
+        raise ValueError(f"env_id {env_id!r}: not an environment this library knows ({type(err).__name__}).") from None
 
 
 def reward_dim(env: gym.Env) -> int:

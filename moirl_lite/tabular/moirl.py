@@ -88,21 +88,20 @@ class MOIRLResult:
 
     def scalarized_returns(self, policy: str = "greedy") -> np.ndarray:
         """ω_iᵀ G_i per round and agent, shaped (rounds, n), of the ``greedy`` or the ``soft`` policy."""
-        return np.array([np.sum(self._returns(rec, policy) * self.preferences, axis=1) for rec in self.history])
+        return np.array([np.sum(_of(rec, policy)[0] * self.preferences, axis=1) for rec in self.history])
 
     def lengths(self, policy: str = "greedy") -> np.ndarray:
         """Expected episode length per round and agent, of the ``greedy`` or the ``soft`` policy."""
-        return np.array([rec.lengths if _which(policy) == "greedy" else rec.soft_lengths for rec in self.history])
-
-    @staticmethod
-    def _returns(rec: RoundRecord, policy: str) -> np.ndarray:
-        return rec.vector_returns if _which(policy) == "greedy" else rec.soft_vector_returns
+        return np.array([_of(rec, policy)[1] for rec in self.history])
 
 
-def _which(policy: str) -> str:
-    if policy not in ("greedy", "soft"):
-        raise ValueError(f"policy must be 'greedy' or 'soft', got {policy!r}.")
-    return policy
+def _of(rec: RoundRecord, policy: str) -> tuple[np.ndarray, np.ndarray]:
+    """A round's (vector returns, lengths) of the ``greedy`` or the ``soft`` policy."""
+    if policy == "greedy":
+        return rec.vector_returns, rec.lengths
+    if policy == "soft":
+        return rec.soft_vector_returns, rec.soft_lengths
+    raise ValueError(f"policy must be 'greedy' or 'soft', got {policy!r}.")
 
 
 def greedy_policy(mdp: TabularMOMDP, Q: np.ndarray) -> np.ndarray:
