@@ -94,7 +94,9 @@ def main() -> None:
     ap.add_argument("--results", help="also write the measurements to this JSON file (with provenance)")
     ap.add_argument("--markdown", help="also write the table as Markdown (Chapter 0 includes results/bench/numerics.md)")
     args = ap.parse_args()
-    start = time.perf_counter()
+    from moirl_lite.provenance import git_commit, provenance, write_results
+
+    start, git = time.perf_counter(), git_commit()  # before this run writes its own files
     runs = {mode: [] for mode in MODES}
     for r in range(args.rounds):
         for mode in MODES:
@@ -110,11 +112,9 @@ def main() -> None:
 
         Path(args.markdown).write_text(table(summary))
     if args.results:
-        from moirl_lite.provenance import provenance, write_results
-
         write_results(args.results, {"summary": summary, "rounds": runs},
                       provenance(vars(args), None, time.perf_counter() - start,
-                                 ["python", "benchmarks/bench_numerics.py", *sys.argv[1:]]))
+                                 ["python", "benchmarks/bench_numerics.py", *sys.argv[1:]], git=git))
 
 
 if __name__ == "__main__":
