@@ -387,7 +387,10 @@ def run(argv: list[str]) -> int:
 
     from .provenance import git_commit, provenance, write_results
 
+    from .config import tune_allocator
+
     torch.set_num_threads(1)  # small networks: one thread is fastest, and runs can go side by side
+    tune_allocator()  # a training process keeps its freed blocks: no page faults on every fresh activation
     start, git = time.perf_counter(), git_commit()  # the code as it was when the run started
     out = args.func(args)
     config = out["config"]

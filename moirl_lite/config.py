@@ -101,6 +101,32 @@ def apply_numerics_mode() -> str:
     return mode
 
 
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
+
+
+def tune_allocator() -> bool:
+    """Keep freed memory for reuse in this process instead of handing it back to the OS (glibc only).
+
+    By default glibc serves every block over 128 KiB with a fresh ``mmap`` and returns it on ``free``, so each
+    256×256 activation of an update is new memory that page-faults on first touch: about 200 faults per SAC
+    update, 7 to 10 % of its time (``benchmarks/bench_throughput.py``, Chapter 0). Raising the mmap and trim
+    thresholds lets the heap serve and keep those blocks, as jemalloc or tcmalloc would. Called by the command
+    line and the benchmarks, processes that only train; a notebook's kernel is left alone. Returns whether the
+    allocator took the settings (False where the C library is not glibc).
+    """
+    import ctypes
+    import platform
+
+    if platform.libc_ver()[0] != "glibc":
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    # 32 MiB is glibc's largest mmap threshold on 64-bit machines; larger blocks (replay buffers) still use mmap.
+    return bool(mallopt(M_MMAP_THRESHOLD, 32 << 20)) and bool(mallopt(M_TRIM_THRESHOLD, 1 << 30))
+
+
 def project_root():
     """The repository root, where ``data/`` and ``results/`` live (``MOIRL_ROOT`` overrides)."""
     from pathlib import Path

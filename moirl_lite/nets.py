@@ -19,7 +19,7 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 def mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> nn.Sequential:
     layers: list[nn.Module] = []
     for width in hidden:
-        layers += [nn.Linear(n_in, width), nn.ReLU()]
+        layers += [nn.Linear(n_in, width), nn.ReLU(inplace=True)]  # in place: one fresh block fewer per layer
         n_in = width
     layers.append(nn.Linear(n_in, n_out))
     return nn.Sequential(*layers)
@@ -102,10 +102,9 @@ class VectorCritic(nn.Module):
 
 
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
-    """Polyak averaging θ_target ← (1 − τ) θ_target + τ θ."""
+    """Polyak averaging θ_target ← (1 − τ) θ_target + τ θ, in one multi-tensor call (as torch's own EMA does)."""
     with torch.no_grad():
-        for t, s in zip(target.parameters(), source.parameters()):
-            t.lerp_(s, tau)
+        torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
 
 
 def save_actor(actor: Actor, path, meta: dict) -> None:

@@ -32,9 +32,9 @@ class SAC:
         self.learn_alpha = learn_alpha
         self.target_entropy = -float(act_dim)
         self.gamma, self.tau = gamma, tau
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=lr, foreach=True)
-        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr, foreach=True)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=lr, fused=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr, fused=True)
 
     @property
     def alpha(self) -> float:
