@@ -5,7 +5,8 @@
 Every implementation trains SAC on the same environment, ``PreferenceEnv(mo-halfcheetah-v5, ω = [0.9, 0.1])``,
 with the same settings: 256×256 networks, batch 256, one update per environment step, 1 000 random steps first.
 Each run is a fresh process on one thread, pinned to one core, and the implementations alternate round by round
-so that drift on a shared machine falls on all of them alike; the best of the rounds is reported.
+so that drift on a shared machine falls on all of them alike; the best of the rounds is reported. ``--before
+COMMIT`` adds our SAC as that commit had it, from a temporary git worktree.
 
 Environment steps per second are measured by difference: one process trains to A = warm-up + 500 steps, another
 to B = A + ``--steps``, and ``(B − A) / (t_B − t_A)`` is the rate of the training phase alone. Start-up, the
@@ -35,6 +36,7 @@ ENV_ID, PREFS = "mo-halfcheetah-v5", [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
 WARMUP = 1000
 IMPLEMENTATIONS = {  # name -> (module it needs, what it is)
     "ours SAC": ("torch", "moirl_lite.train(algo='sac')"),
+    "ours SAC (before)": ("torch", "moirl_lite.train(algo='sac') at the --before commit"),
     "SB3 SAC": ("stable_baselines3", "Stable-Baselines3 SAC (torch)"),
     "SBX SAC": ("sbx", "SBX SAC (Stable-Baselines-Jax)"),
     "ours MOIQ 128": ("torch", "moirl_lite.train(algo='moiq'), 3 preferences, 128×128"),
@@ -54,14 +56,18 @@ def run_ours(name: str, steps: int) -> float:
     import moirl_lite  # noqa: F401  (numerics mode before the first matrix product)
     import torch
 
-    from moirl_lite.config import tune_allocator
     from moirl_lite.demos import Demonstrations
     from moirl_lite.train import TrainConfig, train
 
     torch.set_num_threads(1)
-    tune_allocator()  # what the CLI does for every training run
+    try:
+        from moirl_lite.config import tune_allocator
+    except ImportError:  # --before: a commit older than the allocator setting
+        pass
+    else:
+        tune_allocator()  # what the CLI does for every training run
     quiet = {"steps": steps, "warmup": WARMUP, "eval_every": 10**9, "eval_episodes": 1, "checkpoint_every": 10**9}
-    if name == "ours SAC":
+    if name.startswith("ours SAC"):
         config, demos = TrainConfig(algo="sac", env_id=ENV_ID, preferences=PREFS[:1], hidden=(256, 256),
                                     batch_size=256, **quiet), None
     else:
@@ -98,14 +104,26 @@ def child(name: str, steps: int) -> None:
     print(json.dumps({"seconds": seconds}))
 
 
-def timed(name: str, steps: int, core: int) -> float:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def timed(name: str, steps: int, core: int, code: Path = ROOT) -> float:
+    env = {**os.environ, "PYTHONPATH": str(code)}
     cmd = ["taskset", "-c", str(core)] if _has_taskset() else []
     done = subprocess.run([*cmd, sys.executable, __file__, "--child", name, str(steps)], env=env,
                           capture_output=True, text=True, cwd=ROOT)
     if done.returncode != 0:
         raise SystemExit(f"{name} ({steps} steps) failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
     return json.loads(done.stdout.strip().splitlines()[-1])["seconds"]
+
+
+def worktree(commit: str) -> Path:
+    """A checkout of ``commit`` beside this one, removed when the benchmark ends."""
+    import atexit
+    import tempfile
+
+    path = Path(tempfile.mkdtemp(prefix="bench_before_")) / "tree"
+    subprocess.run(["git", "worktree", "add", "--detach", str(path), commit], cwd=ROOT, check=True, capture_output=True)
+    atexit.register(lambda: subprocess.run(["git", "worktree", "remove", "--force", str(path)], cwd=ROOT,
+                                           capture_output=True))
+    return path
 
 
 def _has_taskset() -> bool:
@@ -150,11 +168,12 @@ def update_times(repeats: int) -> dict:
     return out
 
 
-def table(best: dict, updates: dict, meta: dict) -> str:
+def table(best: dict, updates: dict, meta: dict, before: str | None = None) -> str:
     rows = ["| implementation | env steps/s | against SBX | against SB3 |", "|---|---|---|---|"]
     for name, rate in best.items():
         ratio = lambda ref: f"{rate / best[ref]:.2f}×" if ref in best and "SAC" in name else "–"
-        rows.append(f"| {IMPLEMENTATIONS[name][1]} | {rate:.1f} | {ratio('SBX SAC')} | {ratio('SB3 SAC')} |")
+        label = IMPLEMENTATIONS[name][1].replace("the --before commit", f"commit {before}") if before else IMPLEMENTATIONS[name][1]
+        rows.append(f"| {label} | {rate:.1f} | {ratio('SBX SAC')} | {ratio('SB3 SAC')} |")
     sac = updates["sac_256"]
     rows += ["", "| update | ms | against one SAC update |", "|---|---|---|",
              f"| SAC, 256×256, batch 256 | {sac:.2f} | 1.00× |"]
@@ -180,6 +199,7 @@ def main() -> None:
     ap.add_argument("--core", type=int, default=min(os.sched_getaffinity(0)))
     ap.add_argument("--repeats", type=int, default=100, help="updates timed per update measurement")
     ap.add_argument("--only", nargs="*", choices=list(IMPLEMENTATIONS), help="measure these implementations only")
+    ap.add_argument("--before", metavar="COMMIT", help="also time our SAC at this commit (a temporary git worktree)")
     ap.add_argument("--results", help="also write the measurements to this JSON file (with provenance)")
     ap.add_argument("--markdown", help="also write the table as Markdown (Chapter 0 includes results/bench/throughput.md)")
     args = ap.parse_args()
@@ -187,8 +207,13 @@ def main() -> None:
     from moirl_lite.provenance import git_commit, numerics, provenance, write_results
 
     start, git = time.perf_counter(), git_commit()  # before this run writes its own files
-    names = []
-    for name in args.only or IMPLEMENTATIONS:
+    names, code = [], {}
+    if args.before:
+        code["ours SAC (before)"] = worktree(args.before)
+    wanted = args.only or [n for n in IMPLEMENTATIONS if n in code or "before" not in n]
+    if "ours SAC (before)" in wanted and not args.before:
+        raise SystemExit("ours SAC (before) needs --before COMMIT")
+    for name in wanted:
         if find_spec(IMPLEMENTATIONS[name][0]) is None:
             print(f"skipped {name}: `{IMPLEMENTATIONS[name][0]}` is not installed (pip install -r requirements-bench.txt)")
         else:
@@ -197,7 +222,8 @@ def main() -> None:
     rounds = {name: [] for name in names}
     for r in range(args.rounds):
         for name in names:
-            rate = args.steps / (timed(name, a + args.steps, args.core) - timed(name, a, args.core))
+            where = code.get(name, ROOT)
+            rate = args.steps / (timed(name, a + args.steps, args.core, where) - timed(name, a, args.core, where))
             rounds[name].append(rate)
             print(f"round {r + 1}/{args.rounds}: {name}: {rate:.1f} env steps/s", flush=True)
     best = {name: max(rates) for name, rates in rounds.items()}
@@ -206,13 +232,13 @@ def main() -> None:
                                         env={**os.environ, "PYTHONPATH": str(ROOT)}, check=True, capture_output=True,
                                         text=True, cwd=ROOT).stdout.strip().splitlines()[-1])
     meta = {**numerics(), "rounds": args.rounds, "steps": args.steps}
-    text = table(best, updates, meta)
+    text = table(best, updates, meta, args.before)
     print(text)
     if args.markdown:
         Path(args.markdown).write_text(text)
     if args.results:
         write_results(args.results, {"env_steps_per_s": best, "rounds": rounds, "update_ms": updates,
-                                     "skipped": [n for n in (args.only or IMPLEMENTATIONS) if n not in names]},
+                                     "skipped": [n for n in wanted if n not in names]},
                       provenance(vars(args), 0, time.perf_counter() - start,
                                  ["python", "benchmarks/bench_throughput.py", *sys.argv[1:]], git=git))
 

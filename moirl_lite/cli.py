@@ -1,5 +1,5 @@
-"""``python -m moirl_lite``: train experts, collect demonstrations, train MOIQ / IQ / BC, evaluate, sweep,
-measure disentanglement.
+"""``python -m moirl_lite``: train experts, collect demonstrations, train MOIQ / IQ / BC, evaluate, measure
+disentanglement, and run a sweep file of such commands (``moirl_lite.sweep``).
 
 Every command writes a results file (JSON) with provenance: the command line, the full config,
 the seed, the git commit, the wall time, the machine and library versions. Training commands
@@ -13,6 +13,7 @@ results are in ``results/README.md``.
   python -m moirl_lite evaluate --actor runs/moiq_s0/actor.pt --demos data/dst/demos.npz --results r.json
   python -m moirl_lite render --actor data/mujoco/halfcheetah/expert_0.pt --out gait.gif
   python -m moirl_lite replay --actor data/mujoco/walker/expert_0.pt --seed 0 --results replay.json
+  python -m moirl_lite sweep experiments/dst.toml --dry-run
 """
 
 from __future__ import annotations
@@ -111,9 +112,38 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true")
 
 
+def _expert_config(args) -> TrainConfig:
+    return _config(args, algo="sac", preferences=_preferences(args.preference, "--preference"),
+                   random_start=not args.fixed_start)
+
+
+def _learner_config(args) -> tuple[TrainConfig, list]:
+    """The learner's configuration and the demonstrators' true preferences (the noisy regime tells it others)."""
+    from . import annotation
+
+    overrides = {"algo": args.algo}
+    if args.preferences:
+        overrides["preferences"] = _preferences(args.preferences)
+    config = _config(args, **overrides)
+    true_prefs = config.preferences
+    if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
+        config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
+    return config, true_prefs
+
+
+def planned_train_config(args) -> dict | None:
+    """The ``config`` block that ``train`` or ``train-expert`` with these arguments records (the sweep runner's
+    test of "already done"); None for the other commands."""
+    if args.command == "train-expert":
+        return {**_expert_config(args).to_dict(), "keep_best": args.keep_best}
+    if args.command == "train":
+        config, true_prefs = _learner_config(args)
+        return {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}
+    return None
+
+
 def cmd_train_expert(args) -> dict:
-    config = _config(args, algo="sac", preferences=_preferences(args.preference, "--preference"),
-                     random_start=not args.fixed_start)
+    config = _expert_config(args)
     from .experiment import actor_meta, best_network, save_trained_actor
     from .nets import save_actor
     from .train import train
@@ -156,18 +186,12 @@ def cmd_train(args) -> dict:
 
     from . import annotation
 
-    overrides = {"algo": args.algo}
-    if args.preferences:
-        overrides["preferences"] = _preferences(args.preferences)
-    config = _config(args, **overrides)
+    config, true_prefs = _learner_config(args)
     all_demos = _load_demos(args.demos, config.env_id)
-    if len(config.preferences[0]) != all_demos.reward_dim:
-        raise ValueError(f"--preferences have {len(config.preferences[0])} objectives; {config.env_id} has "
+    if len(true_prefs[0]) != all_demos.reward_dim:
+        raise ValueError(f"--preferences have {len(true_prefs[0])} objectives; {config.env_id} has "
                          f"{all_demos.reward_dim}.")
-    true_prefs = config.preferences
     demos = annotation.apply_regime(all_demos, args.regime, config.seed)
-    if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
-        config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
     if config.algo != "iq" and demos.annotated.any():  # every label a learner reads must be a training preference
         try:
             demos.select(np.flatnonzero(demos.annotated)).preference_index(config.preferences, "label")
@@ -236,7 +260,7 @@ def cmd_replay(args) -> dict:
             "results": {"replay": out}}
 
 
-def cmd_sweep(args) -> dict:
+def cmd_transfer(args) -> dict:
     from .experiment import sweep_policy
 
     actor, meta, _ = _actor_and_demos(args)
@@ -328,10 +352,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--preferences", help="default: the actor's training preferences")
     p.set_defaults(func=cmd_replay)
 
-    p = sub.add_parser("sweep", help="the transfer sweep of a saved actor only (HV, EUM; Tables 3, 6)")
+    p = sub.add_parser("transfer", help="the transfer sweep of a saved actor only (HV, EUM; Tables 3, 6)")
     p.add_argument("--actor", required=True)
     p.add_argument("--episodes", type=int, default=1)
-    p.set_defaults(func=cmd_sweep)
+    p.set_defaults(func=cmd_transfer)
 
     p = sub.add_parser("render", help="GIFs of a saved actor's gait, one per preference (MuJoCo; MUJOCO_GL=egl)")
     p.add_argument("--actor", required=True)
@@ -344,12 +368,21 @@ def parser() -> argparse.ArgumentParser:
 
     for p in sub.choices.values():
         p.add_argument("--results", help="results file (JSON) to write")
+
+    p = sub.add_parser("sweep", help="run a sweep file of jobs (experiments/*.toml), here or on a Ray cluster")
+    p.add_argument("file", help="a sweep file, e.g. experiments/dst.toml")
+    p.add_argument("--only", metavar="PATTERN", help="jobs whose name matches this glob, optional ones included")
+    p.add_argument("--dry-run", action="store_true", help="list the jobs, their state and the estimated core-hours")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--jobs", type=int, help="jobs side by side (local; default: this machine's cores)")
+    p.add_argument("--retries", type=int, default=1, help="tries after a failure (each resumes its checkpoint)")
+    p.add_argument("--address", help="Ray cluster to join (default: start a local one for the run)")
     return ap
 
 
 INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor"}
 OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results"}
-AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1}
+AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1, "jobs": 1, "retries": 0}
 
 
 def check_arguments(args) -> None:
@@ -382,6 +415,10 @@ def check_arguments(args) -> None:
 def run(argv: list[str]) -> int:
     """Parse, check and run one command; raises on a bad input (what :func:`main` turns into one line)."""
     args = parser().parse_args(argv)
+    if args.command == "sweep":
+        from .sweep import main as sweep_main
+
+        return sweep_main(args)
     check_arguments(args)
     import torch
 
