@@ -6,7 +6,7 @@ PYTHON ?= python3
 export PATH := $(abspath $(BIN)):$(PATH)
 export MUJOCO_GL ?= egl
 
-.PHONY: book test replays-other-cpu clean
+.PHONY: book test student replays-other-cpu clean
 
 $(BIN)/.installed: requirements.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,10 @@ $(BIN)/.installed: requirements.txt pyproject.toml
 ## Build the book, executing every notebook in full mode (what readers see).
 book: $(BIN)/.installed
 	$(BIN)/jupyter-book build . -W -n --keep-going
+
+## The student edition: every chapter without its reference solutions, checks kept (moirl_lite.student).
+student: $(BIN)/.installed
+	$(BIN)/python -m moirl_lite.student book _build/student
 
 ## Unit tests, then every notebook executed as a test, in fast mode.
 test: $(BIN)/.installed

@@ -153,3 +153,41 @@ def test_iqm_check_rejects_the_median_and_the_plain_mean():
         exercises.check_iqm(np.median)
     with pytest.raises(AssertionError):
         exercises.check_iqm(np.mean)
+
+
+def test_student_edition_removes_every_solution_and_keeps_every_check(tmp_path):
+    from moirl_lite.student import main
+
+    out = tmp_path / "student"
+    assert main([str(ROOT / "book"), str(out)]) == 0
+    for path in sorted((ROOT / "book").rglob("*.ipynb")):
+        book = json.loads(path.read_text())["cells"]
+        student = json.loads((out / path.name).read_text())["cells"]
+        tags = lambda cells, role: [c for c in cells if role in c.get("metadata", {}).get("tags", [])]
+        assert tags(student, "exercise-solution") == []
+        assert len(tags(student, "exercise-stub")) == len(tags(book, "exercise-stub"))
+        assert len(tags(student, "exercise-check")) == len(tags(book, "exercise-check"))
+        assert all("raises-exception" in c["metadata"]["tags"] for c in tags(student, "exercise-check"))
+        text = json.dumps(student)
+        stubs = "".join("".join(c["source"]) for c in tags(book, "exercise-stub"))
+        for solution in tags(book, "exercise-solution"):  # no line of a reference leaks, unless a stub has it too
+            body = [ln for ln in "".join(solution["source"]).splitlines() if len(ln.strip()) > 30 and ln not in stubs]
+            assert body and not any(json.dumps(ln)[1:-1] in text for ln in body), f"{path.name}: a solution leaked"
+    assert (out / "00_how_to_use.md").exists()
+    assert main([str(ROOT / "book"), str(ROOT / "book" / "student")]) == 2  # never into the book itself
+    assert not (ROOT / "book" / "student").exists()
+
+
+def test_no_chapter_uses_an_exercise_outside_its_own_cells():
+    """The student edition runs to the end with the stubs: nothing else calls an exercise's function."""
+    for path in sorted((ROOT / "book").glob("*.ipynb")):
+        cells = json.loads(path.read_text())["cells"]
+        names = set()
+        for c in cells:
+            if "exercise-stub" in c.get("metadata", {}).get("tags", []):
+                names |= {ln.split("(")[0][4:] for ln in "".join(c["source"]).splitlines() if ln.startswith("def ")}
+        for c in cells:
+            tags = c.get("metadata", {}).get("tags", [])
+            if c["cell_type"] == "code" and not any(t.startswith("exercise") for t in tags):
+                used = {n for n in names if f"{n}(" in "".join(c["source"])}
+                assert not used, f"{path.name}: a cell outside the exercise uses {used}"
