@@ -21,6 +21,8 @@ parse:
     - deflist
 
 sphinx:
+  extra_extensions:
+    - sphinx-mathjax-offline  # copies MathJax 3 into _build/html/_static: no CDN, equations render offline
   config:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
