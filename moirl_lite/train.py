@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -143,6 +143,116 @@ def load_checkpoint(path: Path) -> dict:
     return torch.load(path, weights_only=True)
 
 
+def learner_demos(config: TrainConfig, demos: Demonstrations | None) -> Demonstrations | None:
+    """Check the demonstrations a learner is given, and return the ones it learns from (IQ: its preference's)."""
+    if config.algo == "sac":
+        return None
+    if demos is None:
+        raise ValueError(f"{config.algo} learns from demonstrations; pass demos=.")
+    if demos.env_id != config.env_id:
+        raise ValueError(f"Demonstrations are from {demos.env_id!r}, the run is on {config.env_id!r}.")
+    if config.algo != "moiq_pa" and not demos.annotated.all():  # only MOIQ-PA may infer hidden labels
+        raise ValueError(f"{config.algo} learns from every demonstration's label, but {int((~demos.annotated).sum())} "
+                         f"of {demos.n_episodes} are not annotated; train moiq_pa, or give it annotated "
+                         "demonstrations only (regime 'full' or 'as-is' on a fully annotated file).")
+    if config.algo != "iq":
+        return demos
+    W = np.asarray(config.preferences)
+    if len(W) != 1:
+        raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
+    mine = np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1))
+    if len(mine) == 0:
+        raise ValueError(f"No demonstration is labelled with IQ-Learn's preference {W[0].tolist()}.")
+    return demos.select(mine)  # IQ-Learn sees only its own preference's demonstrations
+
+
+class ExpertRows:
+    """Eq. 8's expert batches: the annotated demonstrations (ρ_LE) and, for MOIQ-PA, the unannotated ones labelled
+    with the posterior's ω̂ (ρ_e, Algorithm 2), half a batch each (``expert_mix="halves"``) or pooled."""
+
+    def __init__(self, config: TrainConfig, demos: Demonstrations, annotator: PreferenceAnnotator | None = None):
+        self.config, self.annotator, self.n = config, annotator, len(config.preferences)
+        W = np.asarray(config.preferences)
+        self.labelled = expert_batch_source(annotator.labelled if annotator else demos, W)
+        self.labelled_rows = preference_rows(self.labelled.pref, self.n)
+        self.unlabelled, self.unlabelled_rows = None, None
+
+    def relabel(self) -> None:
+        """Label the unannotated demonstrations with the posterior's current ω̂."""
+        if self.annotator is not None and self.annotator.unlabelled is not None:
+            self.unlabelled = expert_batch_source(self.annotator.unlabelled, self.config.preferences,
+                                                  self.annotator.predicted)
+            self.unlabelled_rows = preference_rows(self.unlabelled.pref, self.n)
+
+    def sample(self, sampler: torch.Generator) -> Batch:
+        size, n = self.config.batch_size, self.n
+        if self.unlabelled is None:
+            return sample_balanced(self.labelled, size, n, sampler, self.labelled_rows)
+        if self.config.expert_mix == "pooled":
+            return sample_balanced(Batch.cat(self.labelled, self.unlabelled), size, n, sampler)
+        return Batch.cat(sample_balanced(self.labelled, size // 2, n, sampler, self.labelled_rows),
+                         sample_balanced(self.unlabelled, size - size // 2, n, sampler, self.unlabelled_rows))
+
+
+@dataclass
+class RunState:
+    """What a checkpoint holds besides the networks, the buffer and the random generators."""
+
+    step: int = 0
+    episode: int = 0
+    history: list = field(default_factory=list)
+    losses: list = field(default_factory=list)
+    best: dict = field(default_factory=lambda: {"step": None, "score": -math.inf, "actor": None})
+    elapsed_before: float = 0.0  # training time of earlier calls on this run_dir
+    resumed_from: int | None = None
+
+
+def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sampler, rng, annotator) -> RunState:
+    """Load ``path`` into the agent, buffer, generators and annotator, after checking it belongs to this run."""
+    state = load_checkpoint(path)
+    if state.get("demos", data_digest) != data_digest:  # absent in checkpoints written before it was kept
+        raise ValueError(f"{path} was trained on other demonstrations (another file, or another regime of "
+                         "the same file); use another run_dir, or the demonstrations it was started with.")
+    written = {**TrainConfig(algo=config.algo).to_dict_json(), **json.loads(state["config"])}  # keys added later
+    changed = written != config.to_dict_json()
+    extending = changed and _only_steps_grew(written, config)
+    if changed and not extending:
+        raise ValueError(f"{path} was written by a different configuration; use another run_dir "
+                         f"(only a larger `steps` may continue a run).")
+    agent.load_state_dict(state["agent"])
+    buffer.load_state_dict(state["buffer"])
+    if extending and buffer.size == written["steps"]:  # the old ring buffer was exactly full, never wrapped
+        buffer.pos = buffer.size
+    torch.set_rng_state(state["torch_rng"])
+    sampler.set_state(state["sampler_rng"])
+    rng.bit_generator.state = json.loads(state["numpy_rng"])
+    if annotator is not None:
+        annotator.load_state_dict(state["annotator"])
+    return RunState(step=int(state["step"]), episode=int(state["episode"]), history=json.loads(state["history"]),
+                    losses=json.loads(state["losses"]),
+                    best={"step": state["best_step"], "score": state["best_score"], "actor": state["best_actor"]},
+                    elapsed_before=float(state.get("elapsed_s", 0.0)), resumed_from=int(state["step"]))
+
+
+def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, elapsed: float, agent, buffer,
+                sampler, rng, annotator) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_checkpoint(path, {
+        "config": json.dumps(config.to_dict(), sort_keys=True), "demos": data_digest, "step": run.step,
+        "episode": run.episode, "agent": agent.state_dict(), "buffer": buffer.state_dict(),
+        "torch_rng": torch.get_rng_state(), "sampler_rng": sampler.get_state(),
+        "numpy_rng": json.dumps(rng.bit_generator.state), "history": json.dumps(run.history),
+        "losses": json.dumps(run.losses), "elapsed_s": elapsed, "best_step": run.best["step"],
+        "best_score": run.best["score"], "best_actor": run.best["actor"],
+        "annotator": annotator.state_dict() if annotator is not None else None})
+
+
+def _act(agent, obs, preference) -> np.ndarray:
+    with torch.inference_mode():  # acting needs no autograd bookkeeping
+        return agent.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None],
+                                  torch.as_tensor(preference, dtype=torch.float32)[None])[0][0].numpy()
+
+
 def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None, progress: bool = True,
           stop_after: int | None = None, score=None) -> TrainResult:
     """Train ``config.algo``; resume from ``run_dir/checkpoint.pt`` if it exists (see module docstring).
@@ -156,169 +266,100 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     sampler = torch.Generator().manual_seed(config.seed)
-    W = np.asarray(config.preferences)
+    W, algo = np.asarray(config.preferences), config.algo
     n = len(W)
     env = PreferenceEnv(make_env(config.env_id), W[0])  # checks ω against the env's number of objectives
-    if config.algo != "sac":
-        if demos is None:
-            raise ValueError(f"{config.algo} learns from demonstrations; pass demos=.")
-        if demos.env_id != config.env_id:
-            raise ValueError(f"Demonstrations are from {demos.env_id!r}, the run is on {config.env_id!r}.")
-        if config.algo != "moiq_pa" and not demos.annotated.all():  # only MOIQ-PA may infer hidden labels
-            raise ValueError(f"{config.algo} learns from every demonstration's label, but {int((~demos.annotated).sum())} "
-                             f"of {demos.n_episodes} are not annotated; train moiq_pa, or give it annotated "
-                             "demonstrations only (regime 'full' or 'as-is' on a fully annotated file).")
-        if config.algo == "iq":  # IQ-Learn sees only its own preference's demonstrations
-            if n != 1:
-                raise ValueError("IQ-Learn is single-objective: give it exactly one preference.")
-            mine = np.flatnonzero(np.all(np.isclose(demos.label, W[0]), axis=1))
-            if len(mine) == 0:
-                raise ValueError(f"No demonstration is labelled with IQ-Learn's preference {W[0].tolist()}.")
-            demos = demos.select(mine)
+    demos = learner_demos(config, demos)
     # Built after IQ's demonstrations are chosen (its inputs are standardized by them) and before the
     # annotator, whose network would otherwise take the agent's draws from the torch generator.
     agent = build_agent(config, env.observation_space, env.action_space, demos)
-    expert, annotator, unlabelled, unlabelled_index = None, None, None, None
-    if config.algo != "sac":
-        if config.algo == "moiq_pa":
-            annotator = PreferenceAnnotator(demos, W, config.window, config.hidden, config.posterior_lr,
-                                            config.posterior_batch, config.posterior_steps, config.posterior_keep,
-                                            *observation_bounds(config, env.observation_space, demos))
-            expert = expert_batch_source(annotator.labelled, W)
-        else:
-            expert = expert_batch_source(demos, W)
-        expert_index = preference_rows(expert.pref, n)
-
-    def relabel():  # the unannotated demonstrations' rows, labelled with the posterior's ω̂, and their rows per ω
-        if annotator is None or annotator.unlabelled is None:
-            return None, None
-        batch = expert_batch_source(annotator.unlabelled, W, annotator.predicted)
-        return batch, preference_rows(batch.pref, n)
-
-    def expert_rows():  # Eq. 8's two halves: annotated (ρ_LE) and posterior-labelled (ρ_e) rows
-        if unlabelled is None:
-            return sample_balanced(expert, config.batch_size, n, sampler, expert_index)
-        if config.expert_mix == "pooled":
-            return sample_balanced(Batch.cat(expert, unlabelled), config.batch_size, n, sampler)
-        half = config.batch_size // 2
-        return Batch.cat(sample_balanced(expert, half, n, sampler, expert_index),
-                         sample_balanced(unlabelled, config.batch_size - half, n, sampler, unlabelled_index))
+    annotator = None
+    if algo == "moiq_pa":
+        annotator = PreferenceAnnotator(demos, W, config.window, config.hidden, config.posterior_lr,
+                                        config.posterior_batch, config.posterior_steps, config.posterior_keep,
+                                        *observation_bounds(config, env.observation_space, demos))
+    experts = ExpertRows(config, demos, annotator) if algo != "sac" else None
     buffer = ReplayBuffer(min(config.buffer_size, config.steps), env.observation_space.shape[0],
                           env.action_space.shape[0], env.reward_dim)
-    history, losses, step, episode, resumed_from = [], [], 0, 0, None
-    elapsed_before = 0.0  # training time of earlier calls on this run_dir
-    elapsed = lambda: elapsed_before + time.perf_counter() - start_time
-    best = {"step": None, "score": -math.inf, "actor": None}
 
     data_digest = demos.digest() if demos is not None else None  # what the run learns from: file and regime
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
     if ckpt_path is not None and ckpt_path.exists():
-        state = load_checkpoint(ckpt_path)
-        if state.get("demos", data_digest) != data_digest:  # absent in checkpoints written before it was kept
-            raise ValueError(f"{ckpt_path} was trained on other demonstrations (another file, or another regime of "
-                             "the same file); use another run_dir, or the demonstrations it was started with.")
-        written = {**TrainConfig(algo=config.algo).to_dict_json(), **json.loads(state["config"])}  # keys added later
-        changed = written != config.to_dict_json()
-        extending = changed and _only_steps_grew(written, config)
-        if changed and not extending:
-            raise ValueError(f"{ckpt_path} was written by a different configuration; use another run_dir "
-                             f"(only a larger `steps` may continue a run).")
-        agent.load_state_dict(state["agent"])
-        buffer.load_state_dict(state["buffer"])
-        if extending and buffer.size == written["steps"]:  # the old ring buffer was exactly full, never wrapped
-            buffer.pos = buffer.size
-        torch.set_rng_state(state["torch_rng"])
-        sampler.set_state(state["sampler_rng"])
-        rng.bit_generator.state = json.loads(state["numpy_rng"])
-        history, losses = json.loads(state["history"]), json.loads(state["losses"])
-        best = {"step": state["best_step"], "score": state["best_score"], "actor": state["best_actor"]}
+        run = _restore(ckpt_path, config, data_digest, agent, buffer, sampler, rng, annotator)
+    else:
+        run = RunState()
         if annotator is not None:
-            annotator.load_state_dict(state["annotator"])
-        step = resumed_from = int(state["step"])
-        elapsed_before = float(state.get("elapsed_s", 0.0))  # absent in checkpoints written before it was kept
-        episode = int(state["episode"])
-
-    def checkpoint():
-        if ckpt_path is None:
-            return
-        ckpt_path.parent.mkdir(parents=True, exist_ok=True)
-        save_checkpoint(ckpt_path, {
-            "config": json.dumps(config.to_dict(), sort_keys=True), "demos": data_digest, "step": step, "episode": episode,
-            "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
-            "sampler_rng": sampler.get_state(), "numpy_rng": json.dumps(rng.bit_generator.state),
-            "history": json.dumps(history), "losses": json.dumps(losses),
-            "elapsed_s": elapsed(),
-            "best_step": best["step"], "best_score": best["score"], "best_actor": best["actor"],
-            "annotator": annotator.state_dict() if annotator is not None else None})
-
-    if annotator is not None:
-        if resumed_from is None:
             for _ in range(config.posterior_pretrain):  # P̂ starts from the annotated demonstrations alone
                 annotator.update(sampler)
-        unlabelled, unlabelled_index = relabel()
+    if experts is not None:
+        experts.relabel()
+    elapsed = lambda: run.elapsed_before + time.perf_counter() - start_time
+    checkpoint = lambda: ckpt_path is not None and _checkpoint(ckpt_path, config, data_digest, run, elapsed(), agent,
+                                                               buffer, sampler, rng, annotator)
 
-    bar = tqdm(total=config.steps, initial=step, disable=not progress, desc=config.algo, unit="step")
-    steps_this_call, last_ckpt = 0, step
+    bar = tqdm(total=config.steps, initial=run.step, disable=not progress, desc=algo, unit="step")
+    steps_this_call, last_ckpt = 0, run.step
     episode_obs, episode_act = [], []
-    obs, done = None, True
-    while step < config.steps:
-        if stop_after is not None and steps_this_call >= stop_after:
-            break
-        if (done or config.algo == "bc") and step - last_ckpt >= config.checkpoint_every:  # BC has no episodes
+    obs, done, pref = None, True, 0
+    while run.step < config.steps and (stop_after is None or steps_this_call < stop_after):
+        if (done or algo == "bc") and run.step - last_ckpt >= config.checkpoint_every:  # BC has no episodes
             checkpoint()
-            last_ckpt = step
-        if done and config.algo != "bc":
-            pref = episode % n
-            obs, _ = env.reset(seed=int(rng.integers(2**31)),
-                               options={"preference": W[pref], **({"random_start": True} if config.random_start else {})})
-            episode += 1
+            last_ckpt = run.step
         info = {}
-        if config.algo == "bc":
-            info = agent.update(sample_balanced(expert, config.batch_size, n, sampler, expert_index))
-            done = False
+        if algo == "bc":  # behaviour cloning: no environment, one update per step
+            info = agent.update(experts.sample(sampler))
         else:
-            if step < config.warmup:
+            if done:  # Algorithm 1: episodes cycle through the training preferences
+                pref = run.episode % n
+                options = {"preference": W[pref], **({"random_start": True} if config.random_start else {})}
+                obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
+                run.episode += 1
+            if run.step < config.warmup:
                 action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
             else:
-                with torch.inference_mode():  # acting needs no autograd bookkeeping
-                    action = agent.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None],
-                                                torch.as_tensor(W[pref], dtype=torch.float32)[None])[0][0].numpy()
+                action = _act(agent, obs, W[pref])
             next_obs, _, terminated, truncated, step_info = env.step(action)
             buffer.add(obs, action, step_info["vector_reward"], next_obs, terminated, pref)
             episode_obs.append(obs)
             episode_act.append(action)
             obs, done = next_obs, terminated or truncated
             if done and annotator is not None:  # Algorithm 2: P̂ learns from the agent's own episodes too
-                if step >= config.warmup:
+                if run.step >= config.warmup:
                     annotator.add_agent_episode(episode_obs, episode_act, pref)
-                if episode % config.posterior_every == 0:
+                if run.episode % config.posterior_every == 0:
                     annotator.update(sampler)
-                    unlabelled, unlabelled_index = relabel()
+                    experts.relabel()
             if done:
                 episode_obs, episode_act = [], []
-            if step >= config.warmup:
-                if config.algo == "sac":
+            if run.step >= config.warmup:
+                if algo == "sac":
                     info = agent.update(buffer.sample(config.batch_size, sampler))
                 else:  # Eq. 8 is a sum of one objective per preference: each gets its share of ρ_π too
                     policy = sample_balanced(buffer.contents(), config.batch_size, n, sampler, buffer.preference_rows(n))
-                    info = agent.update(expert_rows(), policy)
-        step += 1
+                    info = agent.update(experts.sample(sampler), policy)
+        run.step += 1
         steps_this_call += 1
         bar.update(1)
         if info:
-            _check_finite(info, step, config)
-            if step % 1000 == 0:
-                losses.append([step, info])
-        if step % config.eval_every == 0 or step == config.steps:
-            history.append(_eval_row(agent, config, step))
-            if annotator is not None:
-                history[-1]["posterior_accuracy"] = annotator.accuracy()
-            if score is not None and score(history[-1]) > best["score"]:
-                best = {"step": step, "score": float(score(history[-1])),
-                        "actor": {k: v.clone() for k, v in agent.actor.state_dict().items()}}
-            bar.set_postfix(ret=", ".join(f"{r:.2f}" for r in history[-1]["scalar_return"]))
+            _check_finite(info, run.step, config)
+            if run.step % 1000 == 0:
+                run.losses.append([run.step, info])
+        if run.step % config.eval_every == 0 or run.step == config.steps:
+            _evaluate(run, agent, config, annotator, score)
+            bar.set_postfix(ret=", ".join(f"{r:.2f}" for r in run.history[-1]["scalar_return"]))
     bar.close()
     env.close()
-    if step >= config.steps and ckpt_path is not None:
+    if run.step >= config.steps:
         checkpoint()
-    return TrainResult(config, agent, history, losses, elapsed(), resumed_from, best["step"], best["actor"])
+    return TrainResult(config, agent, run.history, run.losses, elapsed(), run.resumed_from, run.best["step"],
+                       run.best["actor"])
+
+
+def _evaluate(run: RunState, agent, config: TrainConfig, annotator, score) -> None:
+    """A periodic evaluation into the history; the best actor so far is kept when ``score`` ranks rows."""
+    run.history.append(_eval_row(agent, config, run.step))
+    if annotator is not None:
+        run.history[-1]["posterior_accuracy"] = annotator.accuracy()
+    if score is not None and score(run.history[-1]) > run.best["score"]:
+        run.best = {"step": run.step, "score": float(score(run.history[-1])),
+                    "actor": {k: v.clone() for k, v in agent.actor.state_dict().items()}}
