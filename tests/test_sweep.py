@@ -168,6 +168,7 @@ def test_local_sweep_runs_skips_and_resumes_a_killed_job(tmp_path):
     reference = sweep.load(tiny_sweep(clean, 2))
     assert [o.status for o in sweep.run_sweep(reference[1:], clean, workers=1, progress=False)] == ["done"]
     assert comparable(killed / "results/moiq_seed1.json") == comparable(clean / "results/moiq_seed1.json")
+    assert json.loads((killed / "results/moiq_seed1.json").read_text())["results"]["resumed_from"] > 0  # not restarted
 
 
 def test_failed_jobs_are_retried_reported_and_stop_later_stages(tmp_path):
@@ -199,3 +200,4 @@ def test_ray_sweep_on_a_local_cluster_resumes_a_killed_worker(tmp_path):
     reference = sweep.load(tiny_sweep(clean, 4))
     sweep.run_sweep([reference[2]], clean, workers=1, progress=False)
     assert comparable(killed / "results/moiq_seed2.json") == comparable(clean / "results/moiq_seed2.json")
+    assert json.loads((killed / "results/moiq_seed2.json").read_text())["results"]["resumed_from"] > 0  # not restarted

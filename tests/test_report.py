@@ -1,0 +1,65 @@
+"""moirl_lite.report on small results files: Table 5's cells and rows, IQ-Learn's merged files, ablations."""
+
+import numpy as np
+import pytest
+
+from moirl_lite import report
+from moirl_lite.provenance import write_results
+
+PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
+
+
+def fake_run(root, name, normalized, length=1000):
+    test = {"normalized_return": normalized, "vector_return": [[1.0, 2.0]] * len(normalized),
+            "length": [length] * len(normalized)}
+    write_results(root / "results/mujoco/walker" / f"{name}.json", {"test": test}, {"command": [], "config": {}})
+
+
+@pytest.fixture
+def root(tmp_path):
+    for seed, values in enumerate([[1.0, 0.8, 0.0], [0.8, 0.6, 0.2]]):
+        fake_run(tmp_path, f"moiq_beta5_seed{seed}", values)
+        for j in range(3):
+            fake_run(tmp_path, f"iq_pref{j}_seed{seed}", [0.5 + 0.1 * j + 0.1 * seed])
+    return tmp_path
+
+
+def test_cells_are_mean_and_population_std_over_seeds():
+    values = np.array([[1.0, 0.8, 0.0], [0.8, 0.6, 0.2]])
+    assert report.cell(values, 0) == "0.90 ± 0.10" and report.cell(values[:1], 2) == "0.00"
+    assert report.per_pref(values) == "0.90, 0.70, 0.10"
+
+
+def test_iq_files_merge_into_one_run_per_seed(root):
+    runs = report.iq_runs("walker", 3, root)
+    assert len(runs) == 2
+    np.testing.assert_allclose(report.normalized(runs), [[0.5, 0.6, 0.7], [0.6, 0.7, 0.8]])
+    assert report.iq_runs("hopper", 3, root) is None  # nothing has run there
+
+
+def test_table5_puts_ours_beside_the_paper_and_marks_what_has_not_run(root):
+    moiq = report.normalized(report.read_runs("mujoco/walker/moiq_beta5_seed*.json", root))
+    text = report.table5("walker", PREFS, {"MOIQ (β = 5)": moiq, "BC": None}, {"MOIQ (β = 5)": "MOIQ"})
+    lines = text.splitlines()
+    assert lines[0].startswith("| Mo-Walker | seeds | [0.9, 0.1] ours | [0.9, 0.1] paper")
+    assert lines[2] == "| MOIQ (β = 5) | 2 | 0.90 ± 0.10 | 0.99 | 0.70 ± 0.10 | 0.79 | 0.10 ± 0.10 | 0.85 |"
+    assert lines[3] == "| BC | 0 | not run | – | not run | – | not run | – |"
+    assert "| GAIL (paper only) | – | – | 0.36 |" in text and "| IQ (paper only)" in text  # unmapped paper rows
+
+
+def test_ablation_table_has_one_row_per_change_with_its_seeds(root):
+    runs = {"today's MOIQ": report.maybe_runs("mujoco/walker/moiq_beta5_seed*.json", root),
+            "value loss": report.maybe_runs("mujoco/walker/ablation/value_seed*.json", root)}
+    lines = report.ablation_table("walker", PREFS, runs).splitlines()
+    assert lines[2] == "| today's MOIQ | 2 | 0.90 ± 0.10 | 0.70 ± 0.10 | 0.10 ± 0.10 | 0.57 |"
+    assert lines[3] == "| value loss | 0 | not run | not run | not run | – |"
+
+
+def test_learning_curves_use_the_tests_random_and_expert_scores():
+    run = {"results": {"test": {"random_score": [0.0, 10.0], "expert_score": [100.0, 20.0]},
+                       "history": [{"step": 5, "scalar_return": [50.0, 15.0]}, {"step": 10, "scalar_return": [100.0, 20.0]}]}}
+    steps, values = report.learning_curve(run)
+    assert steps.tolist() == [5, 10] and values.tolist() == [[0.5, 0.5], [1.0, 1.0]]
+    short = {"results": {**run["results"], "history": run["results"]["history"][:1]}}
+    steps, mean = report.mean_curve([run, short])
+    assert steps.tolist() == [5] and mean.tolist() == [0.5]
