@@ -382,7 +382,7 @@ def parser() -> argparse.ArgumentParser:
 
 INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor"}
 OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results"}
-AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1, "jobs": 1, "retries": 0}
+AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1}
 
 
 def check_arguments(args) -> None:
@@ -422,9 +422,8 @@ def run(argv: list[str]) -> int:
     check_arguments(args)
     import torch
 
-    from .provenance import git_commit, provenance, write_results
-
     from .config import tune_allocator
+    from .provenance import git_commit, provenance, write_results
 
     torch.set_num_threads(1)  # small networks: one thread is fastest, and runs can go side by side
     tune_allocator()  # a training process keeps its freed blocks: no page faults on every fresh activation

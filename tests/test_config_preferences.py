@@ -193,3 +193,32 @@ def test_train_config_refuses_unknown_keys_and_keeps_numpy_numbers():
         config_from_dict({"betta": 5})
     config = config_from_dict({"steps": np.int64(5000), "beta": np.float32(2), "hidden": [np.int64(8)]})
     assert type(config.steps) is int and type(config.beta) is float and config.hidden == (8,)
+
+
+def test_tune_allocator_stops_the_page_faults_of_fresh_activations():
+    """After config.tune_allocator, forward and backward passes of a 256×256 network reuse their memory instead
+    of page-faulting on every fresh activation (glibc; the SAC update's case, Chapter 0)."""
+    import platform
+    import subprocess
+    import sys
+
+    if platform.libc_ver()[0] != "glibc":
+        pytest.skip("tune_allocator only sets glibc's malloc")
+    probe = ("import resource, sys, torch\n"
+             "from moirl_lite.config import tune_allocator\n"
+             "from moirl_lite.nets import mlp\n"
+             "ok = tune_allocator() if sys.argv[1] == 'tuned' else None\n"
+             "torch.set_num_threads(1)\n"
+             "net, x = mlp(25, 2, (256, 256)), torch.randn(256, 25)\n"
+             "for _ in range(5):\n"
+             "    net(x).sum().backward()\n"
+             "before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+             "for _ in range(50):\n"
+             "    net(x).sum().backward()\n"
+             "print(ok, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n")
+    faults = {}
+    for mode in ("default", "tuned"):
+        out = subprocess.run([sys.executable, "-c", probe, mode], capture_output=True, text=True, check=True)
+        ok, count = out.stdout.split()
+        faults[mode] = int(count)
+    assert ok == "True" and faults["tuned"] * 10 < faults["default"], faults
