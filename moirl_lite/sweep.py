@@ -20,9 +20,10 @@ as ``"{prefs}"``; each key ``k`` also gives ``{k_index}``. ``optional = true`` l
 
 A job is done when its ``--results`` file exists and was written by the same command with the same
 configuration; a killed job resumes from its ``--run-dir`` checkpoint (``moirl_lite.train``). Everything is
-checked before anything runs: unknown keys, a command the CLI would refuse, two jobs writing one file.
+checked before anything runs: unknown keys, a command line the CLI cannot parse, two jobs writing one file
+(inputs are checked when a job starts: an earlier stage may make them).
 Backends: ``local`` (threads that each wait on one subprocess, ``--jobs`` at a time) and ``ray`` (one Ray task
-per job, on the shared filesystem of the cluster). Used by every script in ``experiments/`` (Chapters 4–6).
+per job, on the shared filesystem of the cluster). Every file in ``experiments/`` is a sweep (Chapters 4–6).
 """
 
 from __future__ import annotations
@@ -42,7 +43,6 @@ TOP_KEYS = {"description", "vars", "stage"}
 STAGE_KEYS = {"name", "grid"}
 GRID_KEYS = {"axes", "job"}
 JOB_KEYS = {"name", "args", "axes", "optional", "start_from", "cpus"}
-OUTPUT_FLAGS = ("--results", "--out", "--actor-out")
 
 
 @dataclass
