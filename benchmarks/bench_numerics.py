@@ -24,43 +24,52 @@ MODES = {"native": {"MOIRL_NUMERICS": "native"}, "portable": {"MOIRL_NUMERICS": 
 PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
 
 
+def random_batch(rows: int, obs_dim: int, act_dim: int, seed: int, n_prefs: int = 3):
+    """A :class:`~moirl_lite.agents.Batch` of random rows with two objectives (shared with bench_throughput)."""
+    import torch
+
+    from moirl_lite.agents import Batch
+
+    g = torch.Generator().manual_seed(seed)
+    return Batch(torch.randn(rows, obs_dim, generator=g), torch.rand(rows, act_dim, generator=g) * 2 - 1,
+                 torch.randn(rows, 2, generator=g), torch.randn(rows, obs_dim, generator=g),
+                 (torch.rand(rows, generator=g) < 0.05).float(), torch.randint(n_prefs, (rows,), generator=g))
+
+
+def ms_per_call(fn, n: int, warmup: int = 5) -> float:
+    """Milliseconds per call of ``fn`` over ``n`` calls, after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        fn()
+    start = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return 1e3 * (time.perf_counter() - start) / n
+
+
 def measure(repeats: int) -> dict:
     """Run inside one subprocess: milliseconds per SAC update, per MOIQ update and per batch-1 action."""
     import torch
 
     import moirl_lite  # noqa: F401  (applies the mode before torch's first matrix product)
-    from moirl_lite.agents import MOIQ, SAC, Batch
+    from moirl_lite.agents import MOIQ, SAC
     from moirl_lite.provenance import numerics
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
 
-    def batch(rows, obs_dim, act_dim, seed, n_prefs=3):
-        g = torch.Generator().manual_seed(seed)
-        return Batch(torch.randn(rows, obs_dim, generator=g), torch.rand(rows, act_dim, generator=g) * 2 - 1,
-                     torch.randn(rows, 2, generator=g), torch.randn(rows, obs_dim, generator=g),
-                     (torch.rand(rows, generator=g) < 0.05).float(), torch.randint(n_prefs, (rows,), generator=g))
-
-    def per_call(fn, n):
-        for _ in range(5):
-            fn()
-        start = time.perf_counter()
-        for _ in range(n):
-            fn()
-        return 1e3 * (time.perf_counter() - start) / n
-
     sac = SAC(17, 6, PREFS[:1], hidden=(256, 256))
     moiq = MOIQ(17, 6, PREFS, beta=5.0, hidden=(128, 128), absorbing=True)
-    sac_batch, expert, policy = batch(256, 17, 6, 1, n_prefs=1), batch(256, 17, 6, 2), batch(256, 17, 6, 3)
+    sac_batch = random_batch(256, 17, 6, 1, n_prefs=1)
+    expert, policy = random_batch(256, 17, 6, 2), random_batch(256, 17, 6, 3)
     obs, w = torch.randn(1, 17), torch.tensor([PREFS[0]])
 
     def act():
         with torch.no_grad():
             sac.actor.mode(obs, w)
 
-    return {"sac_update_ms": per_call(lambda: sac.update(sac_batch), repeats),
-            "moiq_update_ms": per_call(lambda: moiq.update(expert, policy), repeats),
-            "action_ms": per_call(act, 20 * repeats), "numerics": numerics()}
+    return {"sac_update_ms": ms_per_call(lambda: sac.update(sac_batch), repeats),
+            "moiq_update_ms": ms_per_call(lambda: moiq.update(expert, policy), repeats),
+            "action_ms": ms_per_call(act, 20 * repeats), "numerics": numerics()}
 
 
 def in_subprocess(mode: str, repeats: int) -> dict:

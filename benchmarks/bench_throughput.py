@@ -106,8 +106,7 @@ def child(name: str, steps: int) -> None:
 
 def timed(name: str, steps: int, core: int, code: Path = ROOT) -> float:
     env = {**os.environ, "PYTHONPATH": str(code)}
-    cmd = ["taskset", "-c", str(core)] if _has_taskset() else []
-    done = subprocess.run([*cmd, sys.executable, __file__, "--child", name, str(steps)], env=env,
+    done = subprocess.run([*pinned(core), sys.executable, __file__, "--child", name, str(steps)], env=env,
                           capture_output=True, text=True, cwd=ROOT)
     if done.returncode != 0:
         raise SystemExit(f"{name} ({steps} steps) failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
@@ -126,10 +125,11 @@ def worktree(commit: str) -> Path:
     return path
 
 
-def _has_taskset() -> bool:
+def pinned(core: int) -> list[str]:
+    """The command prefix that runs a process on ``core`` (nothing where ``taskset`` is missing)."""
     from shutil import which
 
-    return which("taskset") is not None
+    return ["taskset", "-c", str(core)] if which("taskset") else []
 
 
 def update_times(repeats: int) -> dict:
@@ -138,26 +138,17 @@ def update_times(repeats: int) -> dict:
     import moirl_lite  # noqa: F401
     import torch
 
-    from moirl_lite.agents import MOIQ, SAC, Batch
+    from moirl_lite.agents import MOIQ, SAC
     from moirl_lite.config import tune_allocator
 
     torch.set_num_threads(1)
     tune_allocator()
     torch.manual_seed(0)
 
-    def batch(rows, n_prefs, seed):
-        g = torch.Generator().manual_seed(seed)
-        return Batch(torch.randn(rows, 17, generator=g), torch.rand(rows, 6, generator=g) * 2 - 1,
-                     torch.randn(rows, 2, generator=g), torch.randn(rows, 17, generator=g),
-                     (torch.rand(rows, generator=g) < 0.05).float(), torch.randint(n_prefs, (rows,), generator=g))
+    from bench_numerics import ms_per_call, random_batch  # this folder's shared timing helpers
 
-    def per_call(fn):
-        for _ in range(10):
-            fn()
-        start = time.perf_counter()
-        for _ in range(repeats):
-            fn()
-        return 1e3 * (time.perf_counter() - start) / repeats
+    batch = lambda rows, n_prefs, seed: random_batch(rows, 17, 6, seed, n_prefs)
+    per_call = lambda fn: ms_per_call(fn, repeats, warmup=10)
 
     sac, sac_batch = SAC(17, 6, PREFS[:1], hidden=(256, 256)), batch(256, 1, 1)
     expert, policy = batch(256, 3, 2), batch(256, 3, 3)
@@ -227,8 +218,7 @@ def main() -> None:
             rounds[name].append(rate)
             print(f"round {r + 1}/{args.rounds}: {name}: {rate:.1f} env steps/s", flush=True)
     best = {name: max(rates) for name, rates in rounds.items()}
-    cmd = ["taskset", "-c", str(args.core)] if _has_taskset() else []
-    updates = json.loads(subprocess.run([*cmd, sys.executable, __file__, "--updates", str(args.repeats)],
+    updates = json.loads(subprocess.run([*pinned(args.core), sys.executable, __file__, "--updates", str(args.repeats)],
                                         env={**os.environ, "PYTHONPATH": str(ROOT)}, check=True, capture_output=True,
                                         text=True, cwd=ROOT).stdout.strip().splitlines()[-1])
     meta = {**numerics(), "rounds": args.rounds, "steps": args.steps}
