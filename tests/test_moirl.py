@@ -7,7 +7,8 @@ from moirl_lite.envs import expert_policy, make_dst
 from moirl_lite.tabular import random_momdp, soft_value_iteration
 from moirl_lite.tabular.demos import decision_occupancy, empirical_occupancy, sample_demonstrations
 from moirl_lite.tabular.mdp import episode_statistics
-from moirl_lite.tabular.moirl import MOIRLConfig, dst_experts, moirl, random_policies, transfer
+from moirl_lite.tabular.moirl import (MOIRLConfig, dst_experts, identifiable_targets, moirl, random_policies,
+                                     transfer)
 from moirl_lite.tabular.soft_rl import soft_policy_iteration
 
 PAPER_PREFERENCES = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
@@ -116,3 +117,24 @@ def test_moirl_refuses_mismatched_inputs():
         moirl(dst.mdp, [[0.9, 0.2]] * 3, experts.occupancies)
     with pytest.raises(ValueError):
         MOIRLConfig(alpha=0.0)
+
+
+def test_identifiable_targets_bracket_the_choice_between_demonstrated_preferences():
+    prefs = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
+    allowed = identifiable_targets(prefs, ["far", "mid", "near"], [[0.95, 0.05], [0.9, 0.1], [0.7, 0.3],
+                                                                  [0.5, 0.5], [0.3, 0.7], [0.05, 0.95]])
+    assert allowed == [{"far"}, {"far"}, {"far", "mid"}, {"mid"}, {"mid", "near"}, {"near"}]
+    with pytest.raises(ValueError):
+        identifiable_targets([[0.5, 0.3, 0.2]], ["x"], [[0.5, 0.5]])
+
+
+@pytest.mark.parametrize("init, given", [(-1.0, [False, False, True]), (-0.5, [False, False, False])])
+def test_initial_reward_decides_whether_a_target_is_given_before_any_demonstration(init, given):
+    # Chapter 3: with alpha = 0.4 the entropy bonus is worth up to 0.4 ln 4 = 0.55 a step. A step cost of 1
+    # sends every agent to the nearest treasure (the [0.1, 0.9] expert's own); a cost of 0.5 sends none.
+    dst = make_dst("convex", 0.99)
+    experts = dst_experts(dst, PAPER_PREFERENCES, n_demos=0, rng=np.random.default_rng(0))
+    config = MOIRLConfig(init_reward=init)
+    r0 = np.full((dst.mdp.n_states, dst.mdp.n_actions, 2), config.init_reward)
+    ends = [o.end_state for o in transfer(dst.mdp, r0, PAPER_PREFERENCES, alpha=config.alpha)]
+    assert [dst.cell(e) == t for e, t in zip(ends, experts.targets)] == given

@@ -187,6 +187,27 @@ def transfer(mdp: TabularMOMDP, reward: np.ndarray, preferences, alpha: float,
     return outcomes
 
 
+
+def identifiable_targets(preferences, targets, sweep) -> list[set]:
+    """What demonstrations at a few two-objective preferences say about the choice at each sweep ω (Chapter 3.6).
+
+    The optimal treasure is monotone in ω₁ under a linear utility, so between two demonstrated preferences any
+    of their two treasures can be right: only a choice outside that bracket contradicts the data. At a
+    demonstrated ω, or beyond the outermost ones, the data name one treasure."""
+    W = validate_preferences(preferences, dim=2)
+    order = np.argsort(W[:, 0])
+    w1, chosen = W[order, 0], [targets[i] for i in order]
+    allowed = []
+    for w in validate_preferences(sweep, dim=2):
+        k = int(np.searchsorted(w1, w[0]))  # w1[k - 1] < w[0] <= w1[k]
+        if k < len(w1) and np.isclose(w1[k], w[0]):
+            allowed.append({chosen[k]})
+        elif k == 0 or k == len(w1):
+            allowed.append({chosen[min(k, len(w1) - 1)]})
+        else:
+            allowed.append({chosen[k - 1], chosen[k]})
+    return allowed
+
 @dataclass
 class DSTExperts:
     """Appendix A.7 experts on Deep Sea Treasure, their sampled demonstrations and what they are scored by."""
