@@ -1,8 +1,8 @@
-"""Results files into the book's tables: the paper's numbers, per-preference cells, Table 5's layout, ablations.
+"""Results files into the book's tables: the paper's numbers, per-preference cells, Tables 5 and 6, ablations.
 
 A chapter calls one function per table and displays the Markdown it returns; the bookkeeping lives here, with
 unit tests on small results files (``tests/test_report.py``). The paper's numbers are data, cited by table.
-Used by Chapter 6 (Table 5 and the locomotion diagnosis).
+Used by Chapter 4 (DST's Table 5 row) and Chapter 6 (Table 5 and the locomotion diagnosis).
 """
 
 from __future__ import annotations
@@ -17,6 +17,15 @@ PAPER_TABLE5 = {
     "walker": {"MOIQ": [0.99, 0.79, 0.85], "GAIL": [0.36, 0.53, 0.96], "IQ": [0.99, 0.96, 0.90]},
     "hopper": {"MOIQ": [0.84, 1.27, 0.97], "GAIL": [1.05, 1.38, 1.01], "IQ": [0.92, 1.30, 1.01]},
 }
+#: Table 6 of the paper: (HV, EUM) of the transfer sweep with β = 5, then with β = 0.
+PAPER_TABLE6 = {
+    "halfcheetah": ((3462.93, 5473.24), (3420.29, 5417.02)),
+    "walker": ((4160.45, 2597.17), (3927.60, 2506.19)),
+    "hopper": ((1772.06, 1841.25), (1129.97, 1536.20)),
+}
+#: Table 1 (NMI, ENT) and Table 2 (normalized return per preference) of MOIQ-PA, low annotation.
+PAPER_TABLE1 = {"dst": (0.98, 0.03), "halfcheetah": (0.48, 0.37), "walker": (0.97, 0.02), "hopper": (1.0, 0.0)}
+PAPER_TABLE2 = {"halfcheetah": [0.74, 0.99, 0.86], "walker": [1.04, 0.93, 0.87], "hopper": [0.66, 1.02, 0.85]}
 TITLE = {"halfcheetah": "Mo-HalfCheetah", "walker": "Mo-Walker", "ant": "Mo-Ant", "hopper": "Mo-Hopper",
          "humanoid": "Mo-Humanoid"}
 
@@ -29,14 +38,24 @@ def maybe_runs(pattern: str, root=None) -> list[dict] | None:
         return None
 
 
-def iq_runs(task: str, n_prefs: int, root=None) -> list[dict] | None:
-    """IQ-Learn's one file per preference and seed, merged into one held-out test per seed (Table 5's IQ row)."""
-    files = [maybe_runs(f"mujoco/{task}/iq_pref{j}_seed*.json", root) for j in range(n_prefs)]
+def iq_runs(folder: str, n_prefs: int, root=None) -> list[dict] | None:
+    """IQ-Learn's one file per preference and seed under ``results/<folder>/`` (``"dst"``, ``"mujoco/walker"``),
+    merged into one run per seed with every preference (Table 5's IQ row; Chapters 4 and 6).
+
+    Each evaluation block the files have (``test``, ``best``, ``final``) is merged; None where a preference has
+    not run yet."""
+    files = [maybe_runs(f"{folder}/iq_pref{j}_seed*.json", root) for j in range(n_prefs)]
     if any(f is None for f in files):
         return None
     seeds = min(len(f) for f in files)
     keys = ("normalized_return", "vector_return", "length")
-    return [{"results": {"test": {k: [files[j][s]["results"]["test"][k][0] for j in range(n_prefs)] for k in keys}}}
+
+    def merged(s: int, block: str) -> dict:
+        return {k: [files[j][s]["results"][block][k][0] for j in range(n_prefs)]
+                for k in keys if k in files[0][s]["results"][block]}
+
+    blocks = [b for b in ("test", "best", "final") if b in files[0][0]["results"]]
+    return [{"results": {b: merged(s, b) for b in blocks}, "provenance": files[0][s].get("provenance", {})}
             for s in range(seeds)]
 
 
@@ -76,6 +95,76 @@ def table5(task: str, prefs, learners: dict[str, np.ndarray | None], paper: dict
     for name, values in cited_rows.items():
         if name not in paper.values():
             rows.append(f"| {name} (paper only) | – | " + " | ".join(f"– | {v}" for v in values) + " |")
+    return "\n".join(rows)
+
+
+def method_table(rows: dict[str, np.ndarray | None], prefs, paper: dict[str, str] | None = None,
+                 label: str = "method") -> str:
+    """A row per method: its seeds and mean ± std per preference (a seeds × preferences array; None: not run),
+    and the paper's cell where ``paper`` names one (Chapter 4's Table 5 row for DST)."""
+    names = [str(w) for w in prefs]
+    head = f"| {label} | seeds | " + " | ".join(names) + (" | paper |" if paper else " |")
+    lines = [head, "|---|---|" + "---|" * (len(names) + bool(paper))]
+    for name, values in rows.items():
+        cells = ["not run"] * len(names) if values is None else [cell(values, j) for j in range(len(names))]
+        tail = f" {paper.get(name, '—')} |" if paper else ""
+        lines.append(f"| {name} | {0 if values is None else len(values)} | " + " | ".join(cells) + " |" + tail)
+    return "\n".join(lines)
+
+
+def transfer_table(sweeps: dict[str, list[dict] | None], extra: tuple[str, dict[str, str]] | None = None,
+                   label: str = "method", hv_digits: str = ".1f", eum_digits: str = ".2f") -> str:
+    """Tables 3 and 6's layout: a row per learner, the transfer sweep's HV and EUM as mean ± std over seeds.
+
+    ``sweeps`` maps a row name to its runs' ``results["sweep"]`` blocks (None: not run yet); ``extra`` is a
+    last column, its title and a cell per row (Chapter 4 lists the treasures each seed's sweep reached)."""
+    title, column = extra or ("", {})
+    lines = [f"| {label} | seeds | HV | EUM |" + (f" {title} |" if extra else ""),
+             "|---|---|---|---|" + ("---|" if extra else "")]
+    for name, runs in sweeps.items():
+        if not runs:
+            cells = "0 | not run | not run"
+        else:
+            hv, eum = (np.array([s[k] for s in runs], dtype=float) for k in ("hv", "eum"))
+            spread = len(runs) > 1
+            cells = (f"{len(runs)} | {hv.mean():{hv_digits}}" + (f" ± {hv.std():{hv_digits}}" if spread else "")
+                     + f" | {eum.mean():{eum_digits}}" + (f" ± {eum.std():{eum_digits}}" if spread else ""))
+        lines.append(f"| {name} | {cells} |" + (f" {column.get(name, '–')} |" if extra else ""))
+    return "\n".join(lines)
+
+
+def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) -> dict | None:
+    """Table 6's β ablation, seed by seed: the seeds run with both β = 5 and β = 0, each pair's sweep and
+    held-out scores, and the mean HV and EUM ratios β = 0 / β = 5 beside the paper's (Chapter 6.5).
+
+    Returns None where no seed has both runs. ``rows`` is the per-seed Markdown table."""
+    by_seed = [{r["provenance"]["seed"]: r["results"] for r in runs or []} for runs in (runs5, runs0)]
+    seeds = sorted(set(by_seed[0]) & set(by_seed[1]))
+    if not seeds:
+        return None
+    pairs = [(by_seed[0][s], by_seed[1][s]) for s in seeds]
+    hv5, hv0, eum5, eum0 = (np.mean([p[b]["sweep"][k] for p in pairs]) for k in ("hv", "eum") for b in (0, 1))
+    scores = lambda r: ", ".join(f"{v:.2f}" for v in r["test"]["normalized_return"])
+    rows = ["| task | seed | HV β = 5 (10⁶) | HV β = 0 (10⁶) | EUM β = 5 | EUM β = 0 | test return β = 5 | "
+            "test return β = 0 |", "|---|---|---|---|---|---|---|---|"]
+    rows += [f"| {TITLE.get(task, task)} | {s} | {a['sweep']['hv'] / 1e6:.1f} | {b['sweep']['hv'] / 1e6:.1f} | "
+             f"{a['sweep']['eum']:.0f} | {b['sweep']['eum']:.0f} | {scores(a)} | {scores(b)} |"
+             for s, (a, b) in zip(seeds, pairs)]
+    gap_seed, (a, b) = max(zip(seeds, pairs), key=lambda sp: sp[1][0]["sweep"]["hv"] - sp[1][1]["sweep"]["hv"])
+    (p_hv5, p_eum5), (p_hv0, p_eum0) = PAPER_TABLE6.get(task, ((np.nan, np.nan), (np.nan, np.nan)))
+    return {"seeds": len(seeds), "rows": "\n".join(rows), "hv": hv0 / hv5, "eum": eum0 / eum5,
+            "paper_hv": p_hv0 / p_hv5, "paper_eum": p_eum0 / p_eum5,
+            "hv_wins": int(sum(p[0]["sweep"]["hv"] > p[1]["sweep"]["hv"] for p in pairs)),
+            "worst": f"seed {gap_seed}, where β = 0 scores {scores(b)} against {scores(a)} and keeps "
+                     f"{b['sweep']['hv'] / a['sweep']['hv']:.2f} of the HV"}
+
+
+def beta_summary(pairs: dict[str, dict]) -> str:
+    """One row per task of :func:`beta_pairs`: HV wins and the ratios β = 0 / β = 5, ours beside the paper's."""
+    rows = ["| task | paired seeds | β = 5 has the higher HV | HV ratio β=0/β=5, ours | paper | EUM ratio, ours "
+            "| paper |", "|---|---|---|---|---|---|---|"]
+    rows += [f"| {TITLE.get(t, t)} | {v['seeds']} | {v['hv_wins']} of {v['seeds']} | {v['hv']:.2f} | "
+             f"{v['paper_hv']:.2f} | {v['eum']:.2f} | {v['paper_eum']:.2f} |" for t, v in pairs.items()]
     return "\n".join(rows)
 
 

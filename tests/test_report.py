@@ -31,10 +31,10 @@ def test_cells_are_mean_and_population_std_over_seeds():
 
 
 def test_iq_files_merge_into_one_run_per_seed(root):
-    runs = report.iq_runs("walker", 3, root)
+    runs = report.iq_runs("mujoco/walker", 3, root)
     assert len(runs) == 2
     np.testing.assert_allclose(report.normalized(runs), [[0.5, 0.6, 0.7], [0.6, 0.7, 0.8]])
-    assert report.iq_runs("hopper", 3, root) is None  # nothing has run there
+    assert report.iq_runs("mujoco/hopper", 3, root) is None  # nothing has run there
 
 
 def test_table5_puts_ours_beside_the_paper_and_marks_what_has_not_run(root):
@@ -63,3 +63,41 @@ def test_learning_curves_use_the_tests_random_and_expert_scores():
     short = {"results": {**run["results"], "history": run["results"]["history"][:1]}}
     steps, mean = report.mean_curve([run, short])
     assert steps.tolist() == [5] and mean.tolist() == [0.5]
+
+
+def test_method_table_rows_with_and_without_the_papers_cell():
+    rows = {"MOIQ": np.array([[1.0, 0.8, 0.0], [0.8, 0.6, 0.2]]), "BC": None}
+    lines = report.method_table(rows, PREFS, paper={"MOIQ": "1.0 / 1.0 / 1.0"}).splitlines()
+    assert lines[0] == "| method | seeds | [0.9, 0.1] | [0.5, 0.5] | [0.1, 0.9] | paper |"
+    assert lines[1] == "|---|---|---|---|---|---|"
+    assert lines[2] == "| MOIQ | 2 | 0.90 ± 0.10 | 0.70 ± 0.10 | 0.10 ± 0.10 | 1.0 / 1.0 / 1.0 |"
+    assert lines[3] == "| BC | 0 | not run | not run | not run | — |"
+    assert report.method_table(rows, PREFS).splitlines()[2].endswith("| 0.10 ± 0.10 |")
+
+
+def test_transfer_table_is_mean_and_std_of_hv_and_eum():
+    sweeps = {"MOIQ": [{"hv": 10.0, "eum": 1.0}, {"hv": 20.0, "eum": 3.0}], "BC": None,
+              "one": [{"hv": 5.0, "eum": 0.5}]}
+    lines = report.transfer_table(sweeps, extra=("treasures", {"MOIQ": "{0.7}"})).splitlines()
+    assert lines[0] == "| method | seeds | HV | EUM | treasures |"
+    assert lines[2] == "| MOIQ | 2 | 15.0 ± 5.0 | 2.00 ± 1.00 | {0.7} |"
+    assert lines[3] == "| BC | 0 | not run | not run | – |"
+    assert lines[4] == "| one | 1 | 5.0 | 0.50 | – |"  # one seed has no spread
+
+
+def sweep_run(seed, hv, eum, normalized):
+    return {"provenance": {"seed": seed},
+            "results": {"sweep": {"hv": hv, "eum": eum}, "test": {"normalized_return": normalized}}}
+
+
+def test_beta_pairs_match_seeds_and_compare_ratios_with_the_paper():
+    runs5 = [sweep_run(0, 4e6, 100.0, [1.0, 0.9]), sweep_run(1, 2e6, 50.0, [0.8, 0.7])]
+    runs0 = [sweep_run(1, 3e6, 25.0, [0.5, 0.6]), sweep_run(2, 9e6, 10.0, [0.1, 0.1])]
+    pairs = report.beta_pairs("hopper", runs5, runs0)
+    assert pairs["seeds"] == 1 and pairs["hv_wins"] == 0  # only seed 1 has both
+    assert np.isclose(pairs["hv"], 1.5) and np.isclose(pairs["eum"], 0.5)
+    assert np.isclose(pairs["paper_hv"], 1129.97 / 1772.06)
+    assert pairs["rows"].splitlines()[2] == "| Mo-Hopper | 1 | 2.0 | 3.0 | 50 | 25 | 0.80, 0.70 | 0.50, 0.60 |"
+    assert "keeps 1.50 of the HV" in pairs["worst"]
+    assert report.beta_pairs("hopper", runs5, None) is None
+    assert "| Mo-Hopper | 1 | 0 of 1 | 1.50 | 0.64 | 0.50 | 0.83 |" in report.beta_summary({"hopper": pairs})
