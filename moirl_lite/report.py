@@ -2,7 +2,7 @@
 
 A chapter calls one function per table and displays the Markdown it returns; the bookkeeping lives here, with
 unit tests on small results files (``tests/test_report.py``). The paper's numbers are data, cited by table.
-Used by Chapter 4 (DST's Table 5 row) and Chapter 6 (Table 5 and the locomotion diagnosis).
+Used by Chapter 4 (DST's Table 5 row), Chapter 5 (the annotation regimes) and Chapter 6 (Table 5 and the locomotion diagnosis).
 """
 
 from __future__ import annotations
@@ -165,6 +165,44 @@ def beta_summary(pairs: dict[str, dict]) -> str:
             "| paper |", "|---|---|---|---|---|---|---|"]
     rows += [f"| {TITLE.get(t, t)} | {v['seeds']} | {v['hv_wins']} of {v['seeds']} | {v['hv']:.2f} | "
              f"{v['paper_hv']:.2f} | {v['eum']:.2f} | {v['paper_eum']:.2f} |" for t, v in pairs.items()]
+    return "\n".join(rows)
+
+
+def nmi_ent(runs: list[dict] | None) -> str:
+    """Table 1's cell over runs' ``disentanglement`` blocks: ``"NMI ± sd / ENT ± sd"``; ``"—"`` with none."""
+    if not runs:
+        return "—"
+    (n, dn), (e, de) = (mean_std([r["results"]["disentanglement"][k] for r in runs]) for k in ("nmi", "ent"))
+    return f"{n:.2f} ± {dn:.2f} / {e:.2f} ± {de:.2f}"
+
+
+def regime_table(regimes: dict[str, list[dict]], prefs, mean_action: dict[str, list[dict]] | None = None,
+                 paper: dict[str, str] | None = None) -> str:
+    """MOIQ-PA's annotation regimes (Tables 1, 2 and 4 on one row each, Chapter 5): NMI / ENT of the policy's
+    mean action and of sampled actions, the best network's normalized return per preference, the final
+    network's worst preference, and the paper's cells."""
+    mean_action, paper = mean_action or {}, paper or {}
+    rows = ["| regime | seeds | NMI / ENT, mean action | NMI / ENT, sampled | " + " | ".join(map(str, prefs))
+            + " | final network (worst pref.) | paper |", "|---|---|---|---|" + "---|" * len(prefs) + "---|---|"]
+    for name, runs in regimes.items():
+        best = normalized(runs, "best")
+        m, sd = mean_std(normalized(runs, "final").min(axis=1))
+        rows.append(f"| {name} | {len(runs)} | {nmi_ent(mean_action.get(name))} | {nmi_ent(runs)} | "
+                    + " | ".join(cell(best, j) for j in range(len(prefs))) + f" | {m:.2f} ± {sd:.2f} | "
+                    + f"{paper.get(name, '—')} |")
+    return "\n".join(rows)
+
+
+def annotation_table(regimes: dict[str, list[dict]], prefs) -> str:
+    """How many trajectories each regime labelled, the best network's normalized return per preference, and
+    the posterior's accuracy on the unlabelled ones at the end of training (Chapter 5's 1 % and imbalance)."""
+    rows = ["| regime | seeds | trajectories (annotated) | " + " | ".join(map(str, prefs))
+            + " | posterior accuracy at the end |", "|---|---|---|" + "---|" * len(prefs) + "---|"]
+    for name, runs in regimes.items():
+        best, res = normalized(runs, "best"), runs[0]["results"]
+        accuracy = np.mean([r["results"]["history"][-1]["posterior_accuracy"] for r in runs])
+        rows.append(f"| {name} | {len(runs)} | {res['trajectories']} ({res['annotated']}) | "
+                    + " | ".join(cell(best, j) for j in range(len(prefs))) + f" | {accuracy:.2f} |")
     return "\n".join(rows)
 
 

@@ -101,3 +101,23 @@ def test_beta_pairs_match_seeds_and_compare_ratios_with_the_paper():
     assert "keeps 1.50 of the HV" in pairs["worst"]
     assert report.beta_pairs("hopper", runs5, None) is None
     assert "| Mo-Hopper | 1 | 0 of 1 | 1.50 | 0.64 | 0.50 | 0.83 |" in report.beta_summary({"hopper": pairs})
+
+
+def pa_run(seed, nmi, ent, best, final, accuracy=0.9):
+    return {"provenance": {"seed": seed},
+            "results": {"disentanglement": {"nmi": nmi, "ent": ent}, "trajectories": 30, "annotated": 3,
+                        "best": {"normalized_return": best}, "final": {"normalized_return": final},
+                        "history": [{"posterior_accuracy": 0.5}, {"posterior_accuracy": accuracy}]}}
+
+
+def test_regime_and_annotation_tables_of_moiq_pa():
+    runs = [pa_run(0, 1.0, 0.0, [1.0, 1.0], [1.0, 0.5]), pa_run(1, 0.8, 0.2, [0.8, 1.0], [0.3, 1.0], 0.7)]
+    assert report.nmi_ent(runs) == "0.90 ± 0.10 / 0.10 ± 0.10" and report.nmi_ent(None) == "—"
+    prefs = [[0.9, 0.1], [0.1, 0.9]]
+    lines = report.regime_table({"low": runs}, prefs, paper={"low": "1.0 ± 0"}).splitlines()
+    assert lines[0] == ("| regime | seeds | NMI / ENT, mean action | NMI / ENT, sampled | [0.9, 0.1] | [0.1, 0.9] | "
+                        "final network (worst pref.) | paper |")
+    assert lines[1].count("---") == 8
+    assert lines[2] == "| low | 2 | — | 0.90 ± 0.10 / 0.10 ± 0.10 | 0.90 ± 0.10 | 1.00 ± 0.00 | 0.40 ± 0.10 | 1.0 ± 0 |"
+    lines = report.annotation_table({"1 %": runs}, prefs).splitlines()
+    assert lines[2] == "| 1 % | 2 | 30 (3) | 0.90 ± 0.10 | 1.00 ± 0.00 | 0.80 |"
