@@ -195,30 +195,35 @@ def test_train_config_refuses_unknown_keys_and_keeps_numpy_numbers():
     assert type(config.steps) is int and type(config.beta) is float and config.hidden == (8,)
 
 
-def test_tune_allocator_stops_the_page_faults_of_fresh_activations():
-    """After config.tune_allocator, forward and backward passes of a 256×256 network reuse their memory instead
-    of page-faulting on every fresh activation (glibc; the SAC update's case, Chapter 0)."""
+def test_tune_allocator_serves_an_activation_sized_block_from_the_heap():
+    """After config.tune_allocator, a 1 MiB block (a 256×256 activation of a 1 000-row batch) comes from the
+    heap, which keeps it for reuse; by default glibc maps it fresh with mmap, and each first touch of it
+    page-faults (the SAC update's case, Chapter 0). Counted by glibc's own ``mallinfo2``, in fresh processes.
+
+    (Counting the page faults of a training loop instead is not a stable test: glibc raises its mmap
+    threshold by itself once such a block is freed, at a moment that varies from run to run.)"""
+    import ctypes
     import platform
     import subprocess
     import sys
 
-    if platform.libc_ver()[0] != "glibc":
-        pytest.skip("tune_allocator only sets glibc's malloc")
-    probe = ("import resource, sys, torch\n"
+    if platform.libc_ver()[0] != "glibc" or not hasattr(ctypes.CDLL(None), "mallinfo2"):
+        pytest.skip("tune_allocator only sets glibc's malloc (mallinfo2: glibc 2.33 or later)")
+    probe = ("import ctypes, sys\n"
              "from moirl_lite.config import tune_allocator\n"
-             "from moirl_lite.nets import mlp\n"
+             "class Info(ctypes.Structure):\n"
+             "    _fields_ = [(n, ctypes.c_size_t) for n in ('arena', 'ordblks', 'smblks', 'hblks', 'hblkhd',\n"
+             "                'usmblks', 'fsmblks', 'uordblks', 'fordblks', 'keepcost')]\n"
+             "libc = ctypes.CDLL(None)\n"
+             "libc.mallinfo2.restype, libc.malloc.restype = Info, ctypes.c_void_p\n"
              "ok = tune_allocator() if sys.argv[1] == 'tuned' else None\n"
-             "torch.set_num_threads(1)\n"
-             "net, x = mlp(25, 2, (256, 256)), torch.randn(256, 25)\n"
-             "for _ in range(5):\n"
-             "    net(x).sum().backward()\n"
-             "before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
-             "for _ in range(50):\n"
-             "    net(x).sum().backward()\n"
-             "print(ok, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n")
-    faults = {}
+             "before = libc.mallinfo2().hblks\n"
+             "block = libc.malloc(1 << 20)\n"
+             "print(ok, libc.mallinfo2().hblks - before)\n"
+             "libc.free(ctypes.c_void_p(block))\n")
+    mapped = {}
     for mode in ("default", "tuned"):
         out = subprocess.run([sys.executable, "-c", probe, mode], capture_output=True, text=True, check=True)
         ok, count = out.stdout.split()
-        faults[mode] = int(count)
-    assert ok == "True" and faults["tuned"] * 10 < faults["default"], faults
+        mapped[mode] = int(count)
+    assert ok == "True" and mapped == {"default": 1, "tuned": 0}, mapped
