@@ -53,3 +53,9 @@ def test_ruff_is_clean_on_the_notebooks(command):  # ruff is pinned in requireme
     result = subprocess.run([sys.executable, "-m", "ruff", *command, str(BOOK)], capture_output=True, text=True,
                             cwd=BOOK.parent)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_cell_ids_are_unique(path):  # nbformat renames duplicates with a warning; the book's links need them fixed
+    ids = [cell.get("id") for cell in json.loads(path.read_text())["cells"]]
+    assert len(set(ids)) == len(ids) and all(ids), f"{path.name}: repeated or missing cell ids"
