@@ -3,17 +3,52 @@
 The convention (Chapter 0): each exercise is three notebook cells, tagged ``exercise-stub`` (a
 function that raises ``NotImplementedError``), ``exercise-solution`` (a reference, folded away in
 the rendered book) and ``exercise-check`` (one call to a ``check_*`` function below); all three also
-carry the tag ``exercise:<name>``. Each check raises ``AssertionError`` naming the first input on
-which the answer is wrong, and returns the number of inputs it passed.
+carry the tag ``exercise:<name>``. Each check raises :class:`ExerciseFailed` (an ``AssertionError``) with
+one line naming the first input on which the answer is wrong, or saying that the stub is unanswered, and
+returns the number of inputs it passed.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
 
 from .metrics import hypervolume, optimality_interval, pareto_filter
+
+
+class ExerciseFailed(AssertionError):
+    """A check's verdict on a student's answer: one line in a notebook, not a traceback.
+
+    IPython shows an exception's ``_render_traceback_`` instead of its traceback, so a failed check reads
+    ``✗ name: what is wrong`` under the cell (the student edition, Chapter 0)."""
+
+    def _render_traceback_(self) -> list[str]:
+        return [str(self)]
+
+
+def exercise_check(label: str) -> Callable:
+    """Turn a check's failures into one :class:`ExerciseFailed` line: an unsolved stub, or the first input on
+    which the answer is wrong (its message on one line). Errors raised by the student's own code, such as a
+    ``TypeError``, keep their traceback: it points at the student's line."""
+
+    def decorate(check: Callable) -> Callable:
+        @functools.wraps(check)
+        def run(fn: Callable, *args, **kwargs) -> int:
+            try:
+                return check(fn, *args, **kwargs)
+            except NotImplementedError:
+                raise ExerciseFailed(f"✗ {label}: not answered yet. Replace the stub's `raise "
+                                     "NotImplementedError` with your code, run that cell, then this one.") from None
+            except ExerciseFailed:
+                raise
+            except AssertionError as wrong:
+                raise ExerciseFailed(f"✗ {label}: " + " ".join(str(wrong).split())) from None
+
+        return run
+
+    return decorate
 
 
 def _report(name: str, n: int) -> int:
@@ -31,6 +66,7 @@ def random_front_2d(rng: np.random.Generator, n: int | None = None, concave: boo
     return pareto_filter(np.stack([x, y], axis=1))
 
 
+@exercise_check("optimality interval")
 def check_optimality_interval(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 1.1: ``fn(front, i)`` returns (lo, hi) of ω₁ where point i is optimal, or None."""
     rng = np.random.default_rng(seed)
@@ -49,6 +85,7 @@ def check_optimality_interval(fn: Callable, n_trials: int = 200, seed: int = 0) 
     return _report("optimality interval", n_trials)
 
 
+@exercise_check("2-D hypervolume")
 def check_hypervolume_2d(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 1.2: ``fn(points, ref)`` returns the 2-D hypervolume (maximization) above ``ref``."""
     rng = np.random.default_rng(seed)
@@ -65,6 +102,7 @@ def check_hypervolume_2d(fn: Callable, n_trials: int = 200, seed: int = 0) -> in
     return _report("2-D hypervolume", n_trials)
 
 
+@exercise_check("inverse soft Bellman operator")
 def check_inverse_soft_bellman(fn: Callable, n_trials: int = 40, seed: int = 0) -> int:
     """Exercise 2.1: ``fn(mdp, Q, pi, alpha)`` returns (T^π Q)(s, a) of Eq. 3 for a scalar ``Q[s, a]``."""
     from .tabular import random_momdp
@@ -87,6 +125,7 @@ def check_inverse_soft_bellman(fn: Callable, n_trials: int = 40, seed: int = 0) 
     return _report("inverse soft Bellman operator", n_trials)
 
 
+@exercise_check("ADMM reward update")
 def check_admm_reward_update(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 3.1: ``fn(c, v, penalty, lam, low, high)`` solves one reward update of Eq. 5 in the box."""
     from .tabular.admm import reward_update_closed_form
@@ -107,6 +146,7 @@ def check_admm_reward_update(fn: Callable, n_trials: int = 200, seed: int = 0) -
     return _report("ADMM reward update", n_trials)
 
 
+@exercise_check("reached treasure")
 def check_reached_treasure(fn: Callable, n_trials: int = 30, seed: int = 0) -> int:
     """Exercise 3.2: ``fn(dst, omega)`` returns the (row, col) of the treasure the ω-optimal policy reaches."""
     from .envs import make_dst, target_treasure
@@ -123,6 +163,7 @@ def check_reached_treasure(fn: Callable, n_trials: int = 30, seed: int = 0) -> i
     return _report("reached treasure", n_trials)
 
 
+@exercise_check("inverse soft Bellman on a batch")
 def check_batch_inverse_bellman(fn: Callable, n_trials: int = 100, seed: int = 0) -> int:
     """Exercise 4.1: ``fn(q, v_next, done, gamma)`` returns the vector reward r = Q − γ(1 − done)V(s′).
 
@@ -148,6 +189,7 @@ def check_batch_inverse_bellman(fn: Callable, n_trials: int = 100, seed: int = 0
     return _report("inverse soft Bellman on a batch", n_trials)
 
 
+@exercise_check("consensus penalty")
 def check_consensus_penalty(fn: Callable, n_trials: int = 100, seed: int = 0) -> int:
     """Exercise 4.2: ``fn(rewards, own)`` returns mean over rows of Σ_j ‖r_own − r_j‖₂ (Eq. 8's β term).
 
@@ -170,6 +212,7 @@ def check_consensus_penalty(fn: Callable, n_trials: int = 100, seed: int = 0) ->
     return _report("consensus penalty", n_trials)
 
 
+@exercise_check("NMI from a confusion matrix")
 def check_nmi_from_confusion(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 5.1: ``fn(C)`` returns the NMI (arithmetic normalization, natural logs) of a confusion matrix.
 
@@ -192,6 +235,7 @@ def check_nmi_from_confusion(fn: Callable, n_trials: int = 200, seed: int = 0) -
     return _report("NMI from a confusion matrix", n_trials)
 
 
+@exercise_check("trajectory windows")
 def check_trajectory_windows(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 5.2: ``fn(lengths, window)`` returns (episode, start, stop) rows covering each trajectory once.
 
@@ -211,6 +255,7 @@ def check_trajectory_windows(fn: Callable, n_trials: int = 200, seed: int = 0) -
     return _report("trajectory windows", n_trials)
 
 
+@exercise_check("Mo-Walker reward")
 def check_walker_reward(fn: Callable, n_steps: int = 200, seed: int = 0) -> int:
     """Exercise 6.1: ``fn(x_velocity, action, healthy)`` returns Mo-Walker's vector reward (Appendix A.2).
 
@@ -238,6 +283,7 @@ def check_walker_reward(fn: Callable, n_steps: int = 200, seed: int = 0) -> int:
     return _report("Mo-Walker reward", n_steps)
 
 
+@exercise_check("interquartile mean")
 def check_iqm(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 6.2: ``fn(scores)`` returns the interquartile mean of a runs × tasks array (Appendix A.3)."""
     from .metrics import iqm

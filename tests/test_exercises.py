@@ -5,6 +5,7 @@ Exercises are found by cell tags (see moirl_lite.exercises): ``exercise-stub``, 
 """
 
 import json
+import os
 import pathlib
 
 import numpy as np
@@ -191,3 +192,33 @@ def test_no_chapter_uses_an_exercise_outside_its_own_cells():
             if c["cell_type"] == "code" and not any(t.startswith("exercise") for t in tags):
                 used = {n for n in names if f"{n}(" in "".join(c["source"])}
                 assert not used, f"{path.name}: a cell outside the exercise uses {used}"
+
+
+def test_a_student_chapter_runs_with_its_stubs_and_each_check_says_one_line(tmp_path):
+    """Chapter 1 of the student edition, executed as a student would first run it: the chapter reaches its end,
+    and under every check there is one line, ``✗ name: not answered yet…``, not a traceback."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    from moirl_lite.student import main
+
+    assert main([str(ROOT / "book"), str(tmp_path)]) == 0
+    notebook = nbformat.read(tmp_path / "01_momdp.ipynb", as_version=4)
+    NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}},
+                   env={**os.environ, "MOIRL_FAST": "1"}).execute()
+    checks = [c for c in notebook.cells if "exercise-check" in c.metadata.get("tags", [])]
+    assert len(checks) >= 2
+    for cell in checks:
+        errors = [o for o in cell.outputs if o.output_type == "error"]
+        assert len(errors) == 1 and errors[0].ename == "ExerciseFailed", cell.outputs
+        assert len(errors[0].traceback) == 1 and "not answered yet" in errors[0].traceback[0]
+        assert errors[0].traceback[0].startswith("✗ ")
+    last = [c for c in notebook.cells if c.cell_type == "code"][-1]
+    assert not [o for o in last.outputs if o.output_type == "error"]  # the chapter ran to its end
+
+
+def test_a_wrong_answer_is_one_line_naming_the_first_wrong_input():
+    with pytest.raises(exercises.ExerciseFailed) as failed:
+        exercises.check_iqm(np.median)
+    assert failed.value._render_traceback_() == [str(failed.value)]
+    assert str(failed.value).startswith("✗ interquartile mean: Trial ") and "\n" not in str(failed.value)
