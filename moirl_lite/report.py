@@ -1,4 +1,4 @@
-"""Results files into the book's tables: the paper's numbers, per-preference cells, Tables 5 and 6, ablations.
+"""Results files into the book's tables: the paper's numbers, per-preference cells, Tables 1, 2, 5 and 6, IQM rows, ablations.
 
 A chapter calls one function per table and displays the Markdown it returns; the bookkeeping lives here, with
 unit tests on small results files (``tests/test_report.py``). The paper's numbers are data, cited by table.
@@ -203,6 +203,25 @@ def annotation_table(regimes: dict[str, list[dict]], prefs) -> str:
         accuracy = np.mean([r["results"]["history"][-1]["posterior_accuracy"] for r in runs])
         rows.append(f"| {name} | {len(runs)} | {res['trajectories']} ({res['annotated']}) | "
                     + " | ".join(cell(best, j) for j in range(len(prefs))) + f" | {accuracy:.2f} |")
+    return "\n".join(rows)
+
+
+def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int = 2000, seed: int = 0) -> str:
+    """The IQM rows of Chapter 6.7 (Agarwal et al. 2021): per task and learner, the interquartile mean of its
+    seeds × preferences normalized returns, a 95 % stratified-bootstrap interval, and the plain mean."""
+    from .metrics import iqm, iqm_interval
+
+    rows = ["| task | algorithm | runs × preferences | IQM | 95 % bootstrap interval | mean |",
+            "|---|---|---|---|---|---|"]
+    for task, learners in table5.items():
+        for name, values in learners.items():
+            if values is None:
+                continue
+            interval = "– (one run)"
+            if len(values) > 1:
+                interval = "[{:.2f}, {:.2f}]".format(*iqm_interval(values, reps=reps, seed=seed))
+            rows.append(f"| {TITLE.get(task, task)} | {name} | {values.shape[0]} × {values.shape[1]} | "
+                        f"{iqm(values):.2f} | {interval} | {values.mean():.2f} |")
     return "\n".join(rows)
 
 

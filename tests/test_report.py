@@ -121,3 +121,11 @@ def test_regime_and_annotation_tables_of_moiq_pa():
     assert lines[2] == "| low | 2 | — | 0.90 ± 0.10 / 0.10 ± 0.10 | 0.90 ± 0.10 | 1.00 ± 0.00 | 0.40 ± 0.10 | 1.0 ± 0 |"
     lines = report.annotation_table({"1 %": runs}, prefs).splitlines()
     assert lines[2] == "| 1 % | 2 | 30 (3) | 0.90 ± 0.10 | 1.00 ± 0.00 | 0.80 |"
+
+
+def test_iqm_rows_skip_what_has_not_run_and_give_one_run_no_interval():
+    values = np.array([[0.0, 1.0, 2.0, 3.0], [4.0, 5.0, 6.0, 7.0]])  # IQM of 0..7: the middle four, 3.5
+    lines = report.iqm_table({"hopper": {"MOIQ": values, "BC": None, "one": values[:1]}}, reps=200).splitlines()
+    assert len(lines) == 4
+    assert lines[2].startswith("| Mo-Hopper | MOIQ | 2 × 4 | 3.50 | [") and lines[2].endswith("| 3.50 |")
+    assert lines[3] == "| Mo-Hopper | one | 1 × 4 | 1.50 | – (one run) | 1.50 |"
