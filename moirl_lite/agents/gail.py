@@ -1,0 +1,247 @@
+"""GAIL (Ho & Ermon 2016): a discriminator tells expert pairs from the policy's, and the policy learns from it.
+
+The paper's Table 5 baseline, one learner per preference (Chapter 6). The discriminator is ours; the
+generator is Stable-Baselines3's PPO, a maintained on-policy learner that does not update per environment step,
+which is what makes GAIL affordable on a CPU. GAIL's saddle point (Ho & Ermon 2016, Eq. 16):
+
+    min_π max_D  E_πE[log D(s, a)] + E_π[log(1 − D(s, a))] − λ H(π),
+
+with D(s, a) the probability that (s, a) is an expert's. The policy is trained by PPO on the reward
+r(s, a) = −log(1 − D(s, a)) = softplus(logit D), positive and largest on pairs D takes for the expert's.
+A :class:`DiscriminatorReward` wrapper puts that reward on the environment's steps, so PPO is used unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..nets import mlp
+
+
+class Discriminator(nn.Module):
+    """logit D(s, a): the log-odds that the pair is an expert's. Inputs are standardized by the expert pairs'
+    mean and spread, so one learning rate serves every task."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden=(100, 100), mean=None, std=None):
+        super().__init__()
+        self.net = mlp(obs_dim + act_dim, 1, tuple(hidden))
+        dim = obs_dim + act_dim
+        self.register_buffer("mean", torch.zeros(dim) if mean is None else torch.as_tensor(mean, dtype=torch.float32))
+        self.register_buffer("std", torch.ones(dim) if std is None else torch.as_tensor(std, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        x = (torch.cat([obs, act], -1) - self.mean) / self.std
+        return self.net(x).squeeze(-1)
+
+    def reward(self, obs: np.ndarray, act: np.ndarray, kind: str = "logit") -> np.ndarray:
+        """The policy's reward for a batch of pairs (numpy in, numpy out): ``"positive"``, Ho & Ermon's
+        −log(1 − D) = softplus(logit), or ``"logit"``, log D − log(1 − D).
+
+        The positive form pays every step, so on a task whose episodes end (DST's treasures, a robot's fall)
+        a policy gains by never ending them: the termination bias of Chapter 4. The logit form is negative
+        on pairs D takes for the policy's, so ending early is not free of charge either way."""
+        with torch.inference_mode():
+            logit = self(torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(act, dtype=torch.float32))
+        return (F.softplus(logit) if kind == "positive" else logit).numpy()
+
+
+def discriminator_loss(disc: Discriminator, expert: tuple[torch.Tensor, torch.Tensor],
+                       policy: tuple[torch.Tensor, torch.Tensor]) -> tuple[torch.Tensor, dict]:
+    """The negated inner objective of Eq. 16 as a binary cross-entropy: expert pairs labelled 1, the policy's 0.
+    Returns the loss and its accuracy on both sets (0.5: D cannot tell them apart)."""
+    e, p = disc(*expert), disc(*policy)
+    loss = F.binary_cross_entropy_with_logits(e, torch.ones_like(e)) + \
+        F.binary_cross_entropy_with_logits(p, torch.zeros_like(p))
+    accuracy = 0.5 * ((e > 0).float().mean() + (p < 0).float().mean())
+    return loss, {"disc_loss": loss.item(), "disc_accuracy": accuracy.item()}
+
+
+@dataclass
+class GAILConfig:
+    """Settings of :func:`train_gail`; the defaults are the paper's Appendix Table 11 where it gives them
+    (hidden [100, 100], discriminator lr 0.005 — ours is Adam's 3e-4, see ``disc_lr``), PPO's otherwise."""
+
+    steps: int = 100_000  # environment steps
+    rollout: int = 2048  # PPO's steps per update (n_steps): one discriminator phase per rollout
+    disc_lr: float = 3e-4
+    disc_epochs: int = 5  # passes over each rollout by the discriminator
+    disc_batch: int = 256
+    hidden: tuple = (100, 100)
+    policy_lr: float = 3e-4
+    ent_coef: float = 0.0
+    gamma: float = 0.99
+    reward: str = "positive"  # Ho & Ermon's −log(1 − D); "logit": log D − log(1 − D)
+    absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
+    time_limit: int = 100
+    seed: int = 0
+
+
+def clip_actions(actions: np.ndarray, space) -> np.ndarray:
+    """The actions the environment executed: PPO stores its Gaussian samples unclipped."""
+    return np.clip(actions, space.low, space.high)
+
+
+class DiscriminatorReward:
+    """A Stable-Baselines3 ``VecEnv`` wrapper whose step reward is the discriminator's, r(s, a) with s the
+    observation the action was chosen on. The environment's own vector reward stays in ``info`` (our
+    :class:`~moirl_lite.envs.PreferenceEnv` puts it there), so episodes are still scored by the true return."""
+
+    def __new__(cls, venv, disc: Discriminator, kind: str = "positive", absorbing: bool = False):
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        class _Wrapper(VecEnvWrapper):
+            def reset(self):
+                self.last_obs = self.venv.reset()
+                return self.last_obs
+
+            def step_async(self, actions):
+                self.actions = np.asarray(actions)
+                self.venv.step_async(actions)
+
+            def step_wait(self):
+                obs, _, dones, infos = self.venv.step_wait()
+                actions = self.actions.copy()
+                if absorbing:
+                    actions[self.last_obs[:, -1] > 0.5] = 0.0
+                reward = disc.reward(self.last_obs, actions, kind).astype(np.float32)
+                self.last_obs = obs  # after an automatic reset: the new episode's first observation
+                for info in infos:  # SB3 reads "episode" as its Monitor's record; ours keeps its own name
+                    if "episode" in info:
+                        info["vector_episode"] = info.pop("episode")
+                return obs, reward, dones, infos
+
+        return _Wrapper(venv)
+
+
+class AbsorbingState:
+    """A Gymnasium wrapper that does not end an episode where the task does: it moves to an absorbing state
+    and stays there until the time limit (Kostrikov et al. 2019, "Discriminator-Actor-Critic").
+
+    Observations gain a last coordinate, 1 in the absorbing state (where the others are 0) and 0 elsewhere.
+    The discriminator then judges *when* an episode ends, as it judges every other step: the expert's
+    demonstrations spend their remaining steps absorbed (:func:`expert_pairs`), so neither ending early nor
+    never ending is free (Chapter 4's termination bias, here for GAIL). Actions taken while absorbed do
+    not matter and are seen as zeros."""
+
+    def __new__(cls, env, time_limit: int):
+        import gymnasium as gym
+
+        class _Absorbing(gym.Wrapper):
+            def __init__(self, env):
+                super().__init__(env)
+                low, high = env.observation_space.low, env.observation_space.high
+                self.observation_space = gym.spaces.Box(np.append(low, 0.0).astype(np.float32),
+                                                        np.append(high, 1.0).astype(np.float32))
+                self.absorbed, self.t = False, 0
+
+            def reset(self, **kwargs):
+                obs, info = self.env.reset(**kwargs)
+                self.absorbed, self.t = False, 0
+                return np.append(obs, 0.0).astype(np.float32), info
+
+            def step(self, action):
+                self.t += 1
+                if self.absorbed:
+                    obs, info = absorbing_obs(self.observation_space.shape[0]), {"vector_reward": None}
+                    return obs, 0.0, False, self.t >= time_limit, info
+                obs, reward, terminated, truncated, info = self.env.step(action)
+                if terminated and self.t < time_limit:
+                    self.absorbed = True  # the episode's record (info["episode"]) is already complete
+                    return np.append(obs, 0.0).astype(np.float32), reward, False, False, info
+                return np.append(obs, 0.0).astype(np.float32), reward, False, truncated or terminated, info
+
+        return _Absorbing(env)
+
+
+def absorbing_obs(dim: int) -> np.ndarray:
+    obs = np.zeros(dim, dtype=np.float32)
+    obs[-1] = 1.0
+    return obs
+
+
+def expert_pairs(demos, preference, time_limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The (s, a) pairs of the demonstrations of one preference (GAIL learns one preference per learner).
+
+    With ``time_limit`` the observations gain :class:`AbsorbingState`'s flag, and each demonstration that
+    ended at a treasure or a fall is followed by absorbing pairs up to the time limit."""
+    mine = np.all(np.isclose(demos.preference, preference), axis=1)
+    if not mine.any():
+        raise ValueError(f"No demonstrations for preference {np.asarray(preference).tolist()}.")
+    episode = demos.episode_index()
+    rows = mine[episode]
+    obs, act = demos.obs[rows].astype(np.float32), demos.act[rows].astype(np.float32)
+    if time_limit is None:
+        return obs, act
+    ends = [e for e in np.flatnonzero(mine) if demos.terminated[episode == e].any()]
+    n_abs = int(sum(time_limit - demos.lengths[e] for e in ends))
+    obs = np.concatenate([np.hstack([obs, np.zeros((len(obs), 1), np.float32)]),
+                          np.tile(absorbing_obs(obs.shape[1] + 1), (n_abs, 1))])
+    return obs, np.concatenate([act, np.zeros((n_abs, act.shape[1]), np.float32)])
+
+
+def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig(), callback=None):
+    """GAIL for one preference (Ho & Ermon 2016, Algorithm 1, with PPO for the policy step): alternate one PPO
+    rollout and update on the discriminator's reward with ``disc_epochs`` passes of the discriminator over
+    that rollout against as many expert pairs. ``callback(step, ppo, disc, info)`` runs after each round
+    (evaluation, checkpoints). Returns the PPO model and the discriminator."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from ..envs import PreferenceEnv, make_env
+
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    limit = config.time_limit if config.absorbing else None
+    e_obs, e_act = expert_pairs(demos, preference, limit)
+    pairs = np.concatenate([e_obs, e_act], 1)
+    disc = Discriminator(e_obs.shape[1], e_act.shape[1], config.hidden, pairs.mean(0), pairs.std(0) + 1e-3)
+    optimizer = torch.optim.Adam(disc.parameters(), lr=config.disc_lr)
+    def make():
+        env = PreferenceEnv(make_env(env_id), preference)
+        return AbsorbingState(env, config.time_limit) if config.absorbing else env
+
+    venv = DummyVecEnv([make])
+    venv.seed(config.seed)
+    ppo = PPO("MlpPolicy", DiscriminatorReward(venv, disc, config.reward, config.absorbing), n_steps=config.rollout, learning_rate=config.policy_lr,
+              ent_coef=config.ent_coef, gamma=config.gamma, seed=config.seed, verbose=0,
+              policy_kwargs={"net_arch": list(config.hidden)}, device="cpu")
+    space = venv.action_space
+    while ppo.num_timesteps < config.steps:
+        ppo.learn(total_timesteps=config.rollout, reset_num_timesteps=False, log_interval=None)
+        buffer = ppo.rollout_buffer
+        p_obs = buffer.observations.reshape(-1, e_obs.shape[1]).astype(np.float32)
+        p_act = clip_actions(buffer.actions.reshape(-1, e_act.shape[1]), space).astype(np.float32)
+        if config.absorbing:  # actions taken while absorbed are not the policy's choice: zeros, as the expert's
+            p_act[p_obs[:, -1] > 0.5] = 0.0
+        info = {}
+        for _ in range(config.disc_epochs):
+            for idx in np.array_split(rng.permutation(len(p_obs)), max(1, len(p_obs) // config.disc_batch)):
+                e = rng.integers(len(e_obs), size=len(idx))
+                loss, info = discriminator_loss(disc, (torch.as_tensor(e_obs[e]), torch.as_tensor(e_act[e])),
+                                                (torch.as_tensor(p_obs[idx]), torch.as_tensor(p_act[idx])))
+                optimizer.zero_grad()
+                loss.backward()
+                optimizer.step()
+        if callback is not None:
+            callback(ppo.num_timesteps, ppo, disc, info)
+    return ppo, disc
+
+
+def ppo_policy(ppo):
+    """A trained PPO model as our ``act(obs, ω)`` (deterministic: the Gaussian's mean, clipped), for
+    :func:`~moirl_lite.evaluate.evaluate`; a GAIL learner knows one preference, so ω is not read."""
+    space, dim = ppo.action_space, ppo.observation_space.shape[0]
+
+    def act(obs, pref):
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.shape[-1] == dim - 1:  # trained through an absorbing state: a live state has the flag 0
+            obs = np.append(obs, np.float32(0.0))
+        action, _ = ppo.predict(obs, deterministic=True)
+        return clip_actions(action, space).astype(np.float32)
+
+    return act

@@ -1,0 +1,66 @@
+"""GAIL (moirl_lite.agents.gail): the absorbing state, the expert pairs, the rewards, and a seeded run that must
+recover one expert of continuous DST before GAIL's numbers may be compared with anything (issue 26)."""
+
+import numpy as np
+import pytest
+import torch
+
+from moirl_lite.agents.gail import (AbsorbingState, Discriminator, GAILConfig, expert_pairs, ppo_policy,
+                                    train_gail)
+from moirl_lite.config import project_root
+from moirl_lite.demos import Demonstrations
+from moirl_lite.envs import PreferenceEnv, make_env
+from moirl_lite.envs.continuous_dst import ENV_ID
+from moirl_lite.evaluate import evaluate, normalized_scores
+from moirl_lite.experiment import expert_scores, random_scores
+
+DEMOS = project_root() / "data/dst/demos.npz"
+
+
+def test_the_absorbing_state_runs_every_episode_to_the_time_limit():
+    env = AbsorbingState(PreferenceEnv(make_env(ENV_ID), [0.1, 0.9]), time_limit=100)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (3,) and obs[-1] == 0
+    steps, absorbed, record = 0, [], None
+    while True:
+        obs, reward, terminated, truncated, info = env.step(np.array([0.0, 0.999], np.float32))  # straight down
+        steps += 1
+        absorbed.append(obs[-1])
+        record = info.get("episode", record)
+        assert not terminated
+        if truncated:
+            break
+    assert steps == 100 and absorbed[0] == 0 and all(a == 1 for a in absorbed[1:])  # the treasure is one step down
+    assert np.allclose(record["vector_return"], [0.7, -1.0])  # the task's own return is kept
+
+
+def test_expert_pairs_follow_each_ended_demonstration_with_absorbing_pairs_to_the_limit():
+    demos = Demonstrations.load(DEMOS, env_id=ENV_ID)
+    obs, act = expert_pairs(demos, [0.5, 0.5])
+    mine = np.all(np.isclose(demos.preference, [0.5, 0.5]), axis=1)
+    assert len(obs) == demos.lengths[mine].sum() and obs.shape[1] == 2
+    obs_abs, act_abs = expert_pairs(demos, [0.5, 0.5], time_limit=100)
+    assert len(obs_abs) == 100 * mine.sum() and obs_abs.shape[1] == 3  # every DST demonstration ends at a treasure
+    flagged = obs_abs[:, -1] == 1
+    assert flagged.sum() == len(obs_abs) - len(obs) and np.all(act_abs[flagged] == 0) and np.all(obs_abs[flagged, :2] == 0)
+    with pytest.raises(ValueError, match="No demonstrations"):
+        expert_pairs(demos, [0.3, 0.7])
+
+
+def test_the_two_rewards_are_softplus_and_the_logit_of_one_discriminator():
+    torch.manual_seed(0)
+    disc = Discriminator(2, 2, (8,))
+    obs, act = np.random.default_rng(0).normal(size=(5, 2)), np.zeros((5, 2))
+    logit = disc.reward(obs, act, "logit")
+    np.testing.assert_allclose(disc.reward(obs, act, "positive"), np.log1p(np.exp(logit)), rtol=1e-5)
+
+
+def test_gail_recovers_a_single_expert_of_continuous_dst():
+    """Correctness before comparison: GAIL imitates the [0.5, 0.5] expert (treasure 14.0 in 7 steps) with
+    normalized return >= 0.9 on held-out episodes, seed 0, 40 k environment steps (about 45 s)."""
+    demos = Demonstrations.load(DEMOS, env_id=ENV_ID)
+    w = [0.5, 0.5]
+    ppo, _ = train_gail(ENV_ID, w, demos, GAILConfig(steps=40_000, rollout=1024, seed=0))
+    rolls = evaluate(ppo_policy(ppo), ENV_ID, [w], episodes=10)[0]
+    score = normalized_scores([rolls.scalar_returns.mean()], random_scores(ENV_ID, [w]), expert_scores(demos, [w]))
+    assert score[0] >= 0.9, (score, rolls.vector_returns.mean(0))
