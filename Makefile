@@ -24,10 +24,11 @@ student: $(BIN)/.installed
 	$(BIN)/python -m moirl_lite.student book _build/student
 
 ## Every notebook executed as a test and the unit tests, in fast mode, spread over the cores (pytest-xdist):
-## the notebooks, the slowest items, are handed out first and the unit tests fill in around them.
+## the notebooks, the slowest items, are handed out first, one at a time (tests/conftest.py), and the unit
+## tests fill in around them; a file marked xdist_group stays on one worker (its module fixtures run once).
 JOBS ?= auto
 test: $(BIN)/.installed
-	MOIRL_FAST=1 $(BIN)/python -m pytest -n $(JOBS) --nbmake book/ tests
+	MOIRL_FAST=1 $(BIN)/python -m pytest -n $(JOBS) --dist loadgroup --nbmake book/ tests
 
 ## The replays of shipped MuJoCo networks (tests/test_mujoco_envs.py) twice more: rounding as another processor
 ## would (MKL_CBWR=COMPATIBLE, MKL's SSE2 branch) and with MKL's own dispatch (the statistical path). CI runs it.

@@ -15,3 +15,10 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The notebooks first, the longest chapter first (`make test`): pytest-xdist hands them out before the
+    unit tests, so no worker is left with a chapter to run after the others have finished."""
+    notebooks = sorted((i for i in items if i.path.suffix == ".ipynb"), key=lambda i: i.path.name, reverse=True)
+    items[:] = notebooks + [i for i in items if i.path.suffix != ".ipynb"]

@@ -19,6 +19,9 @@ from moirl_lite.config import project_root
 from moirl_lite.demos import Demonstrations, collect_demonstrations, concatenate
 from moirl_lite.envs.continuous_dst import ENV_ID
 
+# one pytest-xdist worker runs the whole file: its module fixtures run each case once (about 100 s of CPU)
+pytestmark = pytest.mark.xdist_group("cli_faults")
+
 PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
 TINY = ["--steps", "40", "--warmup", "10", "--hidden", "8", "--batch-size", "8", "--eval-every", "20",
         "--eval-episodes", "1", "--checkpoint-every", "10", "--no-progress", "--no-sweep", "--test-episodes", "1"]
