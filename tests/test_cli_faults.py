@@ -5,11 +5,14 @@ Each case runs in its own copy of small fixtures and must end with exit code 2 a
 the input and what is wrong, no traceback, every file byte-identical afterwards and nothing new written.
 """
 
+import contextlib
+import io
 import os
 import shutil
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
+import traceback
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +22,7 @@ from moirl_lite.config import project_root
 from moirl_lite.demos import Demonstrations, collect_demonstrations, concatenate
 from moirl_lite.envs.continuous_dst import ENV_ID
 
-# one pytest-xdist worker runs the whole file: its module fixtures run each case once (about 100 s of CPU)
+# one pytest-xdist worker runs the whole file: its module fixtures run each case once
 pytestmark = pytest.mark.xdist_group("cli_faults")
 
 PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
@@ -206,12 +209,54 @@ def _run(fixtures: Path, work: Path, argv) -> tuple[subprocess.CompletedProcess,
     return proc, before, _snapshot(work)
 
 
+@dataclass
+class Outcome:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def _run_here(fixtures: Path, work: Path, argv) -> tuple[Outcome, dict, dict]:
+    """:func:`_run` in this process: ``moirl_lite.cli.main``, the function ``python -m moirl_lite`` calls, in a
+    copy of the fixtures, with its output captured. Saves a second of imports per case; an exception that
+    escapes ``main`` is recorded as a traceback on stderr, as a subprocess would show it."""
+    import torch
+
+    from moirl_lite.cli import main
+
+    shutil.copytree(fixtures, work)
+    before = _snapshot(work)
+    out, err = io.StringIO(), io.StringIO()
+    cwd, threads, debug = os.getcwd(), torch.get_num_threads(), os.environ.pop("MOIRL_DEBUG", None)
+    os.chdir(work)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(list(argv))
+            except SystemExit as stop:  # argparse's own errors
+                code = stop.code
+            except BaseException:  # noqa: BLE001 - what a subprocess would print
+                traceback.print_exc()
+                code = 1
+    finally:
+        os.chdir(cwd)
+        torch.set_num_threads(threads)
+        if debug is not None:
+            os.environ["MOIRL_DEBUG"] = debug
+    return Outcome(code, out.getvalue(), err.getvalue()), before, _snapshot(work)
+
+
 @pytest.fixture(scope="module")
 def outcomes(fixtures, tmp_path_factory):
     base = tmp_path_factory.mktemp("runs")
-    with ThreadPoolExecutor(max_workers=2) as pool:  # subprocesses: two at a time on two cores
-        futures = {name: pool.submit(_run, fixtures, base / name, argv) for name, argv, _ in CASES}
-    return {name: f.result() for name, f in futures.items()}
+    return {name: _run_here(fixtures, base / name, argv) for name, argv, _ in CASES}
+
+
+def test_the_command_line_itself_ends_a_bad_input_in_one_line_and_exit_2(fixtures, tmp_path):
+    proc, before, after = _run(fixtures, tmp_path / "w", ["train", "--algo", "bc", "--demos", "nope.npz"])
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and "--demos nope.npz: no such file" in lines[0]
+    assert after == before
 
 
 def test_there_are_at_least_40_cases_over_all_seven_categories():
