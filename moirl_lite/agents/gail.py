@@ -91,7 +91,8 @@ class DiscriminatorReward:
     observation the action was chosen on. The environment's own vector reward stays in ``info`` (our
     :class:`~moirl_lite.envs.PreferenceEnv` puts it there), so episodes are still scored by the true return."""
 
-    def __new__(cls, venv, disc: Discriminator, kind: str = "positive", absorbing: bool = False):
+    def __new__(cls, venv, disc: Discriminator, kind: str = "positive", absorbing: bool = False,
+                task_dim: int | None = None, bonus=None):
         from stable_baselines3.common.vec_env import VecEnvWrapper
 
         class _Wrapper(VecEnvWrapper):
@@ -105,10 +106,13 @@ class DiscriminatorReward:
 
             def step_wait(self):
                 obs, _, dones, infos = self.venv.step_wait()
-                actions = self.actions.copy()
+                actions, task = self.actions.copy(), self.last_obs[:, :task_dim]  # InfoGAIL's code: not for D
                 if absorbing:
-                    actions[self.last_obs[:, -1] > 0.5] = 0.0
-                reward = disc.reward(self.last_obs, actions, kind).astype(np.float32)
+                    actions[task[:, -1] > 0.5] = 0.0
+                reward = disc.reward(task, actions, kind)
+                if bonus is not None:  # InfoGAIL: λ₁ log Q(c | s, a)
+                    reward = reward + bonus(self.last_obs, actions)
+                reward = reward.astype(np.float32)
                 self.last_obs = obs  # after an automatic reset: the new episode's first observation
                 for info in infos:  # SB3 reads "episode" as its Monitor's record; ours keeps its own name
                     if "episode" in info:
@@ -164,6 +168,45 @@ def absorbing_obs(dim: int) -> np.ndarray:
     return obs
 
 
+class LatentCode:
+    """InfoGAIL's latent code (Li et al. 2017): a Gymnasium wrapper that draws c uniformly from ``n`` values at
+    every reset and appends its one-hot vector to the observations, so the policy is π(a | s, c)."""
+
+    def __new__(cls, env, n: int, seed: int = 0):
+        import gymnasium as gym
+
+        class _Code(gym.ObservationWrapper):
+            def __init__(self, env):
+                super().__init__(env)
+                box = env.observation_space
+                self.observation_space = gym.spaces.Box(np.append(box.low, np.zeros(n)).astype(np.float32),
+                                                        np.append(box.high, np.ones(n)).astype(np.float32))
+                self.rng, self.code = np.random.default_rng(seed), 0
+
+            def reset(self, **kwargs):
+                self.code = int(self.rng.integers(n))
+                return super().reset(**kwargs)
+
+            def observation(self, obs):
+                return np.append(obs, np.eye(n, dtype=np.float32)[self.code]).astype(np.float32)
+
+        return _Code(env)
+
+
+class Posterior(nn.Module):
+    """InfoGAIL's Q(c | s, a): logits over the codes, from one state-action pair (standardized as D's)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, n_codes: int, hidden=(100, 100), mean=None, std=None):
+        super().__init__()
+        self.net = mlp(obs_dim + act_dim, n_codes, tuple(hidden))
+        dim = obs_dim + act_dim
+        self.register_buffer("mean", torch.zeros(dim) if mean is None else torch.as_tensor(mean, dtype=torch.float32))
+        self.register_buffer("std", torch.ones(dim) if std is None else torch.as_tensor(std, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        return self.net((torch.cat([obs, act], -1) - self.mean) / self.std)
+
+
 def expert_pairs(demos, preference, time_limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The (s, a) pairs of the demonstrations of one preference (GAIL learns one preference per learner).
 
@@ -189,6 +232,33 @@ def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig()
     rollout and update on the discriminator's reward with ``disc_epochs`` passes of the discriminator over
     that rollout against as many expert pairs. ``callback(step, ppo, disc, info)`` runs after each round
     (evaluation, checkpoints). Returns the PPO model and the discriminator."""
+    e_obs, e_act = expert_pairs(demos, preference, config.time_limit if config.absorbing else None)
+    ppo, disc, _ = _adversarial(env_id, preference, e_obs, e_act, config, callback=callback)
+    return ppo, disc
+
+
+def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(), info_weight: float = 1.0,
+                   callback=None):
+    """InfoGAIL (Li et al. 2017): GAIL on every preference's demonstrations at once, unlabelled, with a latent
+    code c of one value per preference (:class:`LatentCode`) and a posterior Q(c | s, a) (:class:`Posterior`).
+    The policy's reward adds λ₁ log Q(c | s, a), the variational lower bound of the mutual information
+    I(c; s, a) (their Eq. 4; λ₁ = ``info_weight``, 1 in the paper's Table 12), and Q is trained by
+    cross-entropy on the policy's own pairs, whose codes are known; absorbed steps, alike under every code, are
+    left out of both. Returns PPO, the discriminator and Q.
+
+    Status: not yet a baseline. On continuous DST with the [0.5, 0.5] and [0.1, 0.9] experts (seed 0, 60 k
+    steps) both codes' deterministic policies still end on the nearest treasure, so it fails the check that
+    must pass before any comparison (issue 26: NMI ≥ 0.9 on a case built to be easy). No chapter uses it."""
+    limit = config.time_limit if config.absorbing else None
+    pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
+    e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
+    return _adversarial(env_id, np.atleast_2d(preferences)[0], e_obs, e_act, config, len(pairs), info_weight,
+                        callback)
+
+
+def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: int = 0,
+                 info_weight: float = 0.0, callback=None):
+    """The loop GAIL and InfoGAIL share: PPO rollouts on D's reward (plus λ₁ log Q with codes), then D and Q."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -196,51 +266,77 @@ def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig()
 
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    limit = config.time_limit if config.absorbing else None
-    e_obs, e_act = expert_pairs(demos, preference, limit)
+    task_dim, act_dim = e_obs.shape[1], e_act.shape[1]
     pairs = np.concatenate([e_obs, e_act], 1)
-    disc = Discriminator(e_obs.shape[1], e_act.shape[1], config.hidden, pairs.mean(0), pairs.std(0) + 1e-3)
+    scale = pairs.mean(0), pairs.std(0) + 1e-3
+    disc = Discriminator(task_dim, act_dim, config.hidden, *scale)
     optimizer = torch.optim.Adam(disc.parameters(), lr=config.disc_lr)
+    posterior = Posterior(task_dim, act_dim, n_codes, config.hidden, *scale) if n_codes else None
+    q_optimizer = torch.optim.Adam(posterior.parameters(), lr=config.disc_lr) if n_codes else None
+
     def make():
         env = PreferenceEnv(make_env(env_id), preference)
-        return AbsorbingState(env, config.time_limit) if config.absorbing else env
+        env = AbsorbingState(env, config.time_limit) if config.absorbing else env
+        return LatentCode(env, n_codes, config.seed) if n_codes else env
+
+    def information(obs, act):  # λ₁ log Q(c | s, a) for a batch of observations that end in c's one-hot
+        with torch.inference_mode():
+            logits = posterior(torch.as_tensor(obs[:, :task_dim]), torch.as_tensor(act, dtype=torch.float32))
+        code = obs[:, task_dim:].argmax(1)
+        bonus = info_weight * torch.log_softmax(logits, -1)[torch.arange(len(code)), code].numpy()
+        if config.absorbing:  # an absorbed step looks the same under every code: nothing to tell apart
+            bonus[obs[:, task_dim - 1] > 0.5] = 0.0
+        return bonus
 
     venv = DummyVecEnv([make])
     venv.seed(config.seed)
-    ppo = PPO("MlpPolicy", DiscriminatorReward(venv, disc, config.reward, config.absorbing), n_steps=config.rollout, learning_rate=config.policy_lr,
+    rewards = DiscriminatorReward(venv, disc, config.reward, config.absorbing, task_dim,
+                                  information if n_codes else None)
+    ppo = PPO("MlpPolicy", rewards, n_steps=config.rollout, learning_rate=config.policy_lr,
               ent_coef=config.ent_coef, gamma=config.gamma, seed=config.seed, verbose=0,
               policy_kwargs={"net_arch": list(config.hidden)}, device="cpu")
-    space = venv.action_space
     while ppo.num_timesteps < config.steps:
         ppo.learn(total_timesteps=config.rollout, reset_num_timesteps=False, log_interval=None)
         buffer = ppo.rollout_buffer
-        p_obs = buffer.observations.reshape(-1, e_obs.shape[1]).astype(np.float32)
-        p_act = clip_actions(buffer.actions.reshape(-1, e_act.shape[1]), space).astype(np.float32)
+        obs = buffer.observations.reshape(-1, ppo.observation_space.shape[0]).astype(np.float32)
+        p_obs = obs[:, :task_dim]
+        codes = obs[:, task_dim:].argmax(1) if n_codes else None
+        p_act = clip_actions(buffer.actions.reshape(-1, act_dim), venv.action_space).astype(np.float32)
         if config.absorbing:  # actions taken while absorbed are not the policy's choice: zeros, as the expert's
             p_act[p_obs[:, -1] > 0.5] = 0.0
         info = {}
         for _ in range(config.disc_epochs):
             for idx in np.array_split(rng.permutation(len(p_obs)), max(1, len(p_obs) // config.disc_batch)):
                 e = rng.integers(len(e_obs), size=len(idx))
+                policy_pairs = (torch.as_tensor(p_obs[idx]), torch.as_tensor(p_act[idx]))
                 loss, info = discriminator_loss(disc, (torch.as_tensor(e_obs[e]), torch.as_tensor(e_act[e])),
-                                                (torch.as_tensor(p_obs[idx]), torch.as_tensor(p_act[idx])))
+                                                policy_pairs)
                 optimizer.zero_grad()
                 loss.backward()
                 optimizer.step()
+                live = idx[p_obs[idx, -1] < 0.5] if config.absorbing else idx
+                if n_codes and len(live):
+                    live_pairs = (torch.as_tensor(p_obs[live]), torch.as_tensor(p_act[live]))
+                    q_loss = F.cross_entropy(posterior(*live_pairs), torch.as_tensor(codes[live]))
+                    q_optimizer.zero_grad()
+                    q_loss.backward()
+                    q_optimizer.step()
+                    info["posterior_loss"] = q_loss.item()
         if callback is not None:
             callback(ppo.num_timesteps, ppo, disc, info)
-    return ppo, disc
+    return ppo, disc, posterior
 
 
-def ppo_policy(ppo):
+def ppo_policy(ppo, absorbing: bool = True, code: int | None = None, n_codes: int = 0):
     """A trained PPO model as our ``act(obs, ω)`` (deterministic: the Gaussian's mean, clipped), for
-    :func:`~moirl_lite.evaluate.evaluate`; a GAIL learner knows one preference, so ω is not read."""
-    space, dim = ppo.action_space, ppo.observation_space.shape[0]
+    :func:`~moirl_lite.evaluate.evaluate`. A GAIL learner knows one preference, so ω is not read; an InfoGAIL
+    learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state sees live
+    states with the flag 0."""
+    space = ppo.action_space
+    tail = np.concatenate([[0.0] if absorbing else [], np.eye(n_codes)[code] if n_codes else []]).astype(np.float32)
 
     def act(obs, pref):
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[-1] == dim - 1:  # trained through an absorbing state: a live state has the flag 0
-            obs = np.append(obs, np.float32(0.0))
+        obs = np.append(np.asarray(obs, dtype=np.float32), tail)
         action, _ = ppo.predict(obs, deterministic=True)
         return clip_actions(action, space).astype(np.float32)
 
