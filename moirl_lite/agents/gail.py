@@ -1,8 +1,8 @@
-"""GAIL (Ho & Ermon 2016): a discriminator tells expert pairs from the policy's, and the policy learns from it.
+"""GAIL (Ho & Ermon 2016): a discriminator tells expert pairs from the policy's; the policy learns from it.
 
 The paper's Table 5 baseline, one learner per preference (Chapter 6). The discriminator is ours; the
-generator is Stable-Baselines3's PPO, a maintained on-policy learner that does not update per environment step,
-which is what makes GAIL affordable on a CPU. GAIL's saddle point (Ho & Ermon 2016, Eq. 16):
+generator is Stable-Baselines3's PPO, a maintained on-policy learner that does not update per environment
+step, which is what makes GAIL affordable on a CPU. GAIL's saddle point (Ho & Ermon 2016, Eq. 16):
 
     min_π max_D  E_πE[log D(s, a)] + E_π[log(1 − D(s, a))] − λ H(π),
 
@@ -23,20 +23,29 @@ from torch import nn
 from ..nets import mlp
 
 
-class Discriminator(nn.Module):
-    """logit D(s, a): the log-odds that the pair is an expert's. Inputs are standardized by the expert pairs'
-    mean and spread, so one learning rate serves every task."""
+class PairNet(nn.Module):
+    """An MLP on state-action pairs standardized by the expert pairs' mean and spread, so one learning rate
+    serves every task: GAIL's discriminator and InfoGAIL's posterior."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden=(100, 100), mean=None, std=None):
+    def __init__(self, obs_dim: int, act_dim: int, n_out: int, hidden=(100, 100), mean=None, std=None):
         super().__init__()
-        self.net = mlp(obs_dim + act_dim, 1, tuple(hidden))
         dim = obs_dim + act_dim
-        self.register_buffer("mean", torch.zeros(dim) if mean is None else torch.as_tensor(mean, dtype=torch.float32))
-        self.register_buffer("std", torch.ones(dim) if std is None else torch.as_tensor(std, dtype=torch.float32))
+        self.net = mlp(dim, n_out, tuple(hidden))
+        self.register_buffer("mean", torch.zeros(dim) if mean is None else torch.as_tensor(mean).float())
+        self.register_buffer("std", torch.ones(dim) if std is None else torch.as_tensor(std).float())
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        x = (torch.cat([obs, act], -1) - self.mean) / self.std
-        return self.net(x).squeeze(-1)
+        return self.net((torch.cat([obs, act], -1) - self.mean) / self.std)
+
+
+class Discriminator(PairNet):
+    """logit D(s, a): the log-odds that the pair is an expert's."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden=(100, 100), mean=None, std=None):
+        super().__init__(obs_dim, act_dim, 1, hidden, mean, std)
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        return super().forward(obs, act).squeeze(-1)
 
     def reward(self, obs: np.ndarray, act: np.ndarray, kind: str = "logit") -> np.ndarray:
         """The policy's reward for a batch of pairs (numpy in, numpy out): ``"positive"``, Ho & Ermon's
@@ -52,7 +61,7 @@ class Discriminator(nn.Module):
 
 def discriminator_loss(disc: Discriminator, expert: tuple[torch.Tensor, torch.Tensor],
                        policy: tuple[torch.Tensor, torch.Tensor]) -> tuple[torch.Tensor, dict]:
-    """The negated inner objective of Eq. 16 as a binary cross-entropy: expert pairs labelled 1, the policy's 0.
+    """The negated inner objective of Eq. 16 as a binary cross-entropy: expert pairs labelled 1, policy's 0.
     Returns the loss and its accuracy on both sets (0.5: D cannot tell them apart)."""
     e, p = disc(*expert), disc(*policy)
     loss = F.binary_cross_entropy_with_logits(e, torch.ones_like(e)) + \
@@ -89,7 +98,7 @@ def clip_actions(actions: np.ndarray, space) -> np.ndarray:
 class DiscriminatorReward:
     """A Stable-Baselines3 ``VecEnv`` wrapper whose step reward is the discriminator's, r(s, a) with s the
     observation the action was chosen on. The environment's own vector reward stays in ``info`` (our
-    :class:`~moirl_lite.envs.PreferenceEnv` puts it there), so episodes are still scored by the true return."""
+    :class:`~moirl_lite.envs.PreferenceEnv` puts it there): episodes are still scored by the true return."""
 
     def __new__(cls, venv, disc: Discriminator, kind: str = "positive", absorbing: bool = False,
                 task_dim: int | None = None, bonus=None):
@@ -169,7 +178,8 @@ def absorbing_obs(dim: int) -> np.ndarray:
 
 
 class LatentCode:
-    """InfoGAIL's latent code (Li et al. 2017): a Gymnasium wrapper that draws c uniformly from ``n`` values at
+    """InfoGAIL's latent code (Li et al. 2017): a Gymnasium wrapper that draws c uniformly from ``n`` values
+    at
     every reset and appends its one-hot vector to the observations, so the policy is π(a | s, c)."""
 
     def __new__(cls, env, n: int, seed: int = 0):
@@ -193,18 +203,11 @@ class LatentCode:
         return _Code(env)
 
 
-class Posterior(nn.Module):
-    """InfoGAIL's Q(c | s, a): logits over the codes, from one state-action pair (standardized as D's)."""
+class Posterior(PairNet):
+    """InfoGAIL's Q(c | s, a): logits over the codes, from one state-action pair."""
 
     def __init__(self, obs_dim: int, act_dim: int, n_codes: int, hidden=(100, 100), mean=None, std=None):
-        super().__init__()
-        self.net = mlp(obs_dim + act_dim, n_codes, tuple(hidden))
-        dim = obs_dim + act_dim
-        self.register_buffer("mean", torch.zeros(dim) if mean is None else torch.as_tensor(mean, dtype=torch.float32))
-        self.register_buffer("std", torch.ones(dim) if std is None else torch.as_tensor(std, dtype=torch.float32))
-
-    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        return self.net((torch.cat([obs, act], -1) - self.mean) / self.std)
+        super().__init__(obs_dim, act_dim, n_codes, hidden, mean, std)
 
 
 def expert_pairs(demos, preference, time_limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -237,14 +240,14 @@ def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig()
     return ppo, disc
 
 
-def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(), info_weight: float = 1.0,
-                   callback=None):
+def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(),
+                   info_weight: float = 1.0, callback=None):
     """InfoGAIL (Li et al. 2017): GAIL on every preference's demonstrations at once, unlabelled, with a latent
     code c of one value per preference (:class:`LatentCode`) and a posterior Q(c | s, a) (:class:`Posterior`).
     The policy's reward adds λ₁ log Q(c | s, a), the variational lower bound of the mutual information
     I(c; s, a) (their Eq. 4; λ₁ = ``info_weight``, 1 in the paper's Table 12), and Q is trained by
-    cross-entropy on the policy's own pairs, whose codes are known; absorbed steps, alike under every code, are
-    left out of both. Returns PPO, the discriminator and Q.
+    cross-entropy on the policy's own pairs, whose codes are known; absorbed steps, alike under every code,
+    are left out of both. Returns PPO, the discriminator and Q.
 
     Status: not yet a baseline. On continuous DST with the [0.5, 0.5] and [0.1, 0.9] experts (seed 0, 60 k
     steps) both codes' deterministic policies still end on the nearest treasure, so it fails the check that
@@ -258,7 +261,7 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
 
 def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: int = 0,
                  info_weight: float = 0.0, callback=None):
-    """The loop GAIL and InfoGAIL share: PPO rollouts on D's reward (plus λ₁ log Q with codes), then D and Q."""
+    """The loop GAIL and InfoGAIL share: PPO rollouts on D's reward (+ λ₁ log Q with codes), then D and Q."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -302,7 +305,7 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
         p_obs = obs[:, :task_dim]
         codes = obs[:, task_dim:].argmax(1) if n_codes else None
         p_act = clip_actions(buffer.actions.reshape(-1, act_dim), venv.action_space).astype(np.float32)
-        if config.absorbing:  # actions taken while absorbed are not the policy's choice: zeros, as the expert's
+        if config.absorbing:  # actions taken while absorbed are not the policy's choice: zeros, as experts'
             p_act[p_obs[:, -1] > 0.5] = 0.0
         info = {}
         for _ in range(config.disc_epochs):
@@ -333,7 +336,8 @@ def ppo_policy(ppo, absorbing: bool = True, code: int | None = None, n_codes: in
     learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state sees live
     states with the flag 0."""
     space = ppo.action_space
-    tail = np.concatenate([[0.0] if absorbing else [], np.eye(n_codes)[code] if n_codes else []]).astype(np.float32)
+    flag, one_hot = [0.0] if absorbing else [], np.eye(n_codes)[code] if n_codes else []
+    tail = np.concatenate([flag, one_hot]).astype(np.float32)
 
     def act(obs, pref):
         obs = np.append(np.asarray(obs, dtype=np.float32), tail)
