@@ -225,6 +225,23 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int = 2000,
     return "\n".join(rows)
 
 
+def loss_table(runs: dict[str, dict | None], first: int = 5_000) -> str:
+    """What a run's critic did (Chapter 6's diagnosis): per row, the IQ objective's value term at step ``first``
+    and at the last logged update, and the actor and critic losses there (actor loss ≈ −Q, so it tracks the
+    scale of the values). ``runs`` maps a row name to one results file with a ``losses`` log (None: not run)."""
+    rows = ["| run | value term, first → last | actor loss, last | critic loss, last |", "|---|---|---|---|"]
+    for name, run in runs.items():
+        if run is None:
+            rows.append(f"| {name} | not run | – | – |")
+            continue
+        log = run["results"]["losses"]
+        start = min(log, key=lambda entry: abs(entry[0] - first))[1]
+        end = log[-1][1]
+        rows.append(f"| {name} | {start['value_term']:.2f} → {end['value_term']:.2f} | {end['actor_loss']:.0f} | "
+                    f"{end['critic_loss']:.0f} |")
+    return "\n".join(rows)
+
+
 def ablation_table(task: str, prefs, runs: dict[str, list[dict] | None]) -> str:
     """One row per change, held-out normalized return per preference (mean ± std over seeds) and its seeds.
 

@@ -129,3 +129,12 @@ def test_iqm_rows_skip_what_has_not_run_and_give_one_run_no_interval():
     assert len(lines) == 4
     assert lines[2].startswith("| Mo-Hopper | MOIQ | 2 × 4 | 3.50 | [") and lines[2].endswith("| 3.50 |")
     assert lines[3] == "| Mo-Hopper | one | 1 × 4 | 1.50 | – (one run) | 1.50 |"
+
+
+def test_loss_table_reads_the_first_and_last_logged_updates():
+    log = [[5000, {"value_term": 0.25, "actor_loss": -20.0, "critic_loss": 1.5}],
+           [10000, {"value_term": 1.0, "actor_loss": -50.0, "critic_loss": 3.0}],
+           [20000, {"value_term": 4.5, "actor_loss": -390.4, "critic_loss": 69.3}]]
+    lines = report.loss_table({"v0": {"results": {"losses": log}}, "value": None}).splitlines()
+    assert lines[2] == "| v0 | 0.25 → 4.50 | -390 | 69 |"
+    assert lines[3] == "| value | not run | – | – |"
