@@ -75,6 +75,11 @@ def cell(values, j: int) -> str:
     return f"{m[j]:.2f}" + (f" ± {s[j]:.2f}" if len(values) > 1 else "")
 
 
+def cells(values) -> str:
+    """Every preference's :func:`cell` of a seeds × preferences array, joined as Markdown table cells."""
+    return " | ".join(cell(values, j) for j in range(np.shape(values)[1]))
+
+
 def table5(task: str, prefs, learners: dict[str, np.ndarray | None], paper: dict[str, str] | None = None) -> str:
     """Table 5's layout for one task: a row per learner, our mean ± std beside the paper's cell per preference.
 
@@ -106,9 +111,9 @@ def method_table(rows: dict[str, np.ndarray | None], prefs, paper: dict[str, str
     head = f"| {label} | seeds | " + " | ".join(names) + (" | paper |" if paper else " |")
     lines = [head, "|---|---|" + "---|" * (len(names) + bool(paper))]
     for name, values in rows.items():
-        cells = ["not run"] * len(names) if values is None else [cell(values, j) for j in range(len(names))]
+        row = " | ".join(["not run"] * len(names)) if values is None else cells(values)
         tail = f" {paper.get(name, '—')} |" if paper else ""
-        lines.append(f"| {name} | {0 if values is None else len(values)} | " + " | ".join(cells) + " |" + tail)
+        lines.append(f"| {name} | {0 if values is None else len(values)} | {row} |" + tail)
     return "\n".join(lines)
 
 
@@ -188,7 +193,7 @@ def regime_table(regimes: dict[str, list[dict]], prefs, mean_action: dict[str, l
         best = normalized(runs, "best")
         m, sd = mean_std(normalized(runs, "final").min(axis=1))
         rows.append(f"| {name} | {len(runs)} | {nmi_ent(mean_action.get(name))} | {nmi_ent(runs)} | "
-                    + " | ".join(cell(best, j) for j in range(len(prefs))) + f" | {m:.2f} ± {sd:.2f} | "
+                    + cells(best) + f" | {m:.2f} ± {sd:.2f} | "
                     + f"{paper.get(name, '—')} |")
     return "\n".join(rows)
 
@@ -202,7 +207,7 @@ def annotation_table(regimes: dict[str, list[dict]], prefs) -> str:
         best, res = normalized(runs, "best"), runs[0]["results"]
         accuracy = np.mean([r["results"]["history"][-1]["posterior_accuracy"] for r in runs])
         rows.append(f"| {name} | {len(runs)} | {res['trajectories']} ({res['annotated']}) | "
-                    + " | ".join(cell(best, j) for j in range(len(prefs))) + f" | {accuracy:.2f} |")
+                    + cells(best) + f" | {accuracy:.2f} |")
     return "\n".join(rows)
 
 
@@ -253,7 +258,7 @@ def ablation_table(task: str, prefs, runs: dict[str, list[dict] | None]) -> str:
         if values is None:
             rows.append(f"| {change} | 0 | " + " | ".join("not run" for _ in prefs) + " | – |")
         else:
-            rows.append(f"| {change} | {len(values)} | " + " | ".join(cell(values, j) for j in range(len(prefs)))
+            rows.append(f"| {change} | {len(values)} | " + cells(values)
                         + f" | {values.mean():.2f} |")
     return "\n".join(rows)
 

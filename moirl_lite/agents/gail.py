@@ -47,7 +47,7 @@ class Discriminator(PairNet):
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         return super().forward(obs, act).squeeze(-1)
 
-    def reward(self, obs: np.ndarray, act: np.ndarray, kind: str = "logit") -> np.ndarray:
+    def reward(self, obs: np.ndarray, act: np.ndarray, kind: str = "positive") -> np.ndarray:
         """The policy's reward for a batch of pairs (numpy in, numpy out): ``"positive"``, Ho & Ermon's
         −log(1 − D) = softplus(logit), or ``"logit"``, log D − log(1 − D).
 
@@ -95,6 +95,19 @@ def clip_actions(actions: np.ndarray, space) -> np.ndarray:
     return np.clip(actions, space.low, space.high)
 
 
+def absorbed(task_obs: np.ndarray) -> np.ndarray:
+    """Which rows of observations with :class:`AbsorbingState`'s last flag are absorbed."""
+    return task_obs[:, -1] > 0.5
+
+
+def as_judged(task_obs: np.ndarray, actions: np.ndarray, absorbing: bool) -> np.ndarray:
+    """The actions D and Q see: zeros where absorbed, as in the expert's padded pairs (:func:`expert_pairs`)."""
+    actions = np.array(actions, dtype=np.float32)
+    if absorbing:
+        actions[absorbed(task_obs)] = 0.0
+    return actions
+
+
 class DiscriminatorReward:
     """A Stable-Baselines3 ``VecEnv`` wrapper whose step reward is the discriminator's, r(s, a) with s the
     observation the action was chosen on. The environment's own vector reward stays in ``info`` (our
@@ -115,9 +128,8 @@ class DiscriminatorReward:
 
             def step_wait(self):
                 obs, _, dones, infos = self.venv.step_wait()
-                actions, task = self.actions.copy(), self.last_obs[:, :task_dim]  # InfoGAIL's code: not for D
-                if absorbing:
-                    actions[task[:, -1] > 0.5] = 0.0
+                task = self.last_obs[:, :task_dim]  # InfoGAIL's code is not for D
+                actions = as_judged(task, self.actions, absorbing)
                 reward = disc.reward(task, actions, kind)
                 if bonus is not None:  # InfoGAIL: λ₁ log Q(c | s, a)
                     reward = reward + bonus(self.last_obs, actions)
@@ -179,8 +191,7 @@ def absorbing_obs(dim: int) -> np.ndarray:
 
 class LatentCode:
     """InfoGAIL's latent code (Li et al. 2017): a Gymnasium wrapper that draws c uniformly from ``n`` values
-    at
-    every reset and appends its one-hot vector to the observations, so the policy is π(a | s, c)."""
+    at every reset and appends its one-hot vector to the observations, so the policy is π(a | s, c)."""
 
     def __new__(cls, env, n: int, seed: int = 0):
         import gymnasium as gym
@@ -288,7 +299,7 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
         code = obs[:, task_dim:].argmax(1)
         bonus = info_weight * torch.log_softmax(logits, -1)[torch.arange(len(code)), code].numpy()
         if config.absorbing:  # an absorbed step looks the same under every code: nothing to tell apart
-            bonus[obs[:, task_dim - 1] > 0.5] = 0.0
+            bonus[absorbed(obs[:, :task_dim])] = 0.0
         return bonus
 
     venv = DummyVecEnv([make])
@@ -304,9 +315,8 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
         obs = buffer.observations.reshape(-1, ppo.observation_space.shape[0]).astype(np.float32)
         p_obs = obs[:, :task_dim]
         codes = obs[:, task_dim:].argmax(1) if n_codes else None
-        p_act = clip_actions(buffer.actions.reshape(-1, act_dim), venv.action_space).astype(np.float32)
-        if config.absorbing:  # actions taken while absorbed are not the policy's choice: zeros, as experts'
-            p_act[p_obs[:, -1] > 0.5] = 0.0
+        p_act = as_judged(p_obs, clip_actions(buffer.actions.reshape(-1, act_dim), venv.action_space),
+                          config.absorbing)
         info = {}
         for _ in range(config.disc_epochs):
             for idx in np.array_split(rng.permutation(len(p_obs)), max(1, len(p_obs) // config.disc_batch)):
@@ -317,7 +327,7 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
                 optimizer.zero_grad()
                 loss.backward()
                 optimizer.step()
-                live = idx[p_obs[idx, -1] < 0.5] if config.absorbing else idx
+                live = idx[~absorbed(p_obs[idx])] if config.absorbing else idx
                 if n_codes and len(live):
                     live_pairs = (torch.as_tensor(p_obs[live]), torch.as_tensor(p_act[live]))
                     q_loss = F.cross_entropy(posterior(*live_pairs), torch.as_tensor(codes[live]))
@@ -330,17 +340,18 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
     return ppo, disc, posterior
 
 
-def ppo_policy(ppo, absorbing: bool = True, code: int | None = None, n_codes: int = 0):
+def ppo_policy(ppo, code: int | None = None, n_codes: int = 0):
     """A trained PPO model as our ``act(obs, ω)`` (deterministic: the Gaussian's mean, clipped), for
     :func:`~moirl_lite.evaluate.evaluate`. A GAIL learner knows one preference, so ω is not read; an InfoGAIL
-    learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state sees live
-    states with the flag 0."""
-    space = ppo.action_space
-    flag, one_hot = [0.0] if absorbing else [], np.eye(n_codes)[code] if n_codes else []
-    tail = np.concatenate([flag, one_hot]).astype(np.float32)
+    learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state (its
+    observations one longer than the task's) sees live states with the flag 0."""
+    space, dim = ppo.action_space, ppo.observation_space.shape[0]
+    one_hot = np.eye(n_codes, dtype=np.float32)[code] if n_codes else np.zeros(0, np.float32)
 
     def act(obs, pref):
-        obs = np.append(np.asarray(obs, dtype=np.float32), tail)
+        obs = np.asarray(obs, dtype=np.float32)
+        flag = np.zeros(dim - len(obs) - len(one_hot), np.float32)  # 1 with an absorbing state, else 0
+        obs = np.concatenate([obs, flag, one_hot])
         action, _ = ppo.predict(obs, deterministic=True)
         return clip_actions(action, space).astype(np.float32)
 

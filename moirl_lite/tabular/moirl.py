@@ -187,7 +187,6 @@ def transfer(mdp: TabularMOMDP, reward: np.ndarray, preferences, alpha: float,
     return outcomes
 
 
-
 def identifiable_targets(preferences, targets, sweep) -> list[set]:
     """What demonstrations at a few two-objective preferences say about the choice at each sweep ω (Chapter 3.6).
 
@@ -207,6 +206,7 @@ def identifiable_targets(preferences, targets, sweep) -> list[set]:
         else:
             allowed.append({chosen[k - 1], chosen[k]})
     return allowed
+
 
 @dataclass
 class DSTExperts:
