@@ -47,11 +47,17 @@ def save_trained_actor(result: TrainResult, path) -> None:
 
 
 def random_scores(env_id: str, preferences, episodes: int = 100, seed: int = 0) -> list[float]:
-    """Mean ωᵀ-return of uniformly random actions for each preference (the 0 of normalized return)."""
+    """Mean ωᵀ-return of uniformly random actions for each preference (the 0 of normalized return).
+
+    Random actions ignore ω, so one set of ``episodes`` serves every preference: their mean vector return,
+    scalarized by each ω (the first preference's score is what a rollout under it alone would give).
+    """
     env = make_env(env_id)
     policy = random_policy(env.action_space, seed)
     env.close()
-    return [float(r.scalar_returns.mean()) for r in evaluate(policy, env_id, preferences, episodes, seed)]
+    W = np.atleast_2d(np.asarray(preferences, dtype=float))
+    returns = evaluate(policy, env_id, W[:1], episodes, seed)[0].mean_vector_return
+    return [float(returns @ w) for w in W]
 
 
 def expert_scores(demos: Demonstrations, preferences) -> list[float]:

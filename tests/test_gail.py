@@ -57,10 +57,10 @@ def test_the_two_rewards_are_softplus_and_the_logit_of_one_discriminator():
 
 def test_gail_recovers_a_single_expert_of_continuous_dst():
     """Correctness before comparison: GAIL imitates the [0.5, 0.5] expert (treasure 14.0 in 7 steps) with
-    normalized return >= 0.9 on held-out episodes, seed 0, 40 k environment steps (about 45 s)."""
+    normalized return >= 0.9 on held-out episodes, seed 0, 32 k environment steps (about 35 s)."""
     demos = Demonstrations.load(DEMOS, env_id=ENV_ID)
     w = [0.5, 0.5]
-    ppo, _ = train_gail(ENV_ID, w, demos, GAILConfig(steps=40_000, rollout=1024, seed=0))
+    ppo, _ = train_gail(ENV_ID, w, demos, GAILConfig(steps=32_768, rollout=1024, seed=0))
     rolls = evaluate(ppo_policy(ppo), ENV_ID, [w], episodes=10)[0]
     score = normalized_scores([rolls.scalar_returns.mean()], random_scores(ENV_ID, [w]), expert_scores(demos, [w]))
     assert score[0] >= 0.9, (score, rolls.vector_returns.mean(0))

@@ -199,6 +199,8 @@ def test_expert_random_and_normalized_scores_are_known():
     # one preference per call: the same random episodes each time, so the score must be linear in ω
     (treasure,), (time,), (half,) = (random_scores(ENV_ID, [w], episodes=20) for w in ([1, 0], [0, 1], [0.5, 0.5]))
     assert time <= -1 and treasure >= 0 and half == pytest.approx((treasure + time) / 2)
+    # several preferences in one call: one set of random episodes, scalarized by each ω
+    assert random_scores(ENV_ID, [[1, 0], [0, 1], [0.5, 0.5]], episodes=20) == pytest.approx([treasure, time, half])
     np.testing.assert_allclose(normalized_scores([5.0, -1.0], [-10.0, -3.0], [10.0, 1.0]), [0.75, 0.5])
 
 
