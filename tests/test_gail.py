@@ -34,6 +34,13 @@ def test_the_absorbing_state_runs_every_episode_to_the_time_limit():
     assert np.allclose(record["vector_return"], [0.7, -1.0])  # the task's own return is kept
 
 
+def test_a_time_limit_shorter_than_the_tasks_ends_live_episodes_too():
+    env = AbsorbingState(PreferenceEnv(make_env(ENV_ID), [0.1, 0.9]), time_limit=5)
+    env.reset(seed=0)
+    ends = [env.step(np.array([0.999, 0.0], np.float32))[3] for _ in range(5)]  # along the surface: no treasure
+    assert ends == [False, False, False, False, True]
+
+
 def test_expert_pairs_follow_each_ended_demonstration_with_absorbing_pairs_to_the_limit():
     demos = Demonstrations.load(DEMOS, env_id=ENV_ID)
     obs, act = expert_pairs(demos, [0.5, 0.5])

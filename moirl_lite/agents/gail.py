@@ -78,6 +78,7 @@ class GAILConfig:
     steps: int = 100_000  # environment steps
     rollout: int = 2048  # PPO's steps per update (n_steps): one discriminator phase per rollout
     disc_lr: float = 3e-4
+    posterior_lr: float = 0.01  # InfoGAIL's Q(c | s, a): the paper's encoder learning rate (Table 12)
     disc_epochs: int = 5  # passes over each rollout by the discriminator
     disc_batch: int = 256
     hidden: tuple = (100, 100)
@@ -178,7 +179,8 @@ class AbsorbingState:
                 if terminated and self.t < time_limit:
                     self.absorbed = True  # the episode's record (info["episode"]) is already complete
                     return np.append(obs, 0.0).astype(np.float32), reward, False, False, info
-                return np.append(obs, 0.0).astype(np.float32), reward, False, truncated or terminated, info
+                ended = truncated or terminated or self.t >= time_limit  # a limit shorter than the task's cuts too
+                return np.append(obs, 0.0).astype(np.float32), reward, False, ended, info
 
         return _Absorbing(env)
 
@@ -260,9 +262,12 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     cross-entropy on the policy's own pairs, whose codes are known; absorbed steps, alike under every code,
     are left out of both. Returns PPO, the discriminator and Q.
 
-    Status: not yet a baseline. On continuous DST with the [0.5, 0.5] and [0.1, 0.9] experts (seed 0, 60 k
-    steps) both codes' deterministic policies still end on the nearest treasure, so it fails the check that
-    must pass before any comparison (issue 26: NMI ≥ 0.9 on a case built to be easy). No chapter uses it."""
+    Status: not yet a baseline. It fails the check that must pass before any comparison (issue 26: NMI ≥ 0.9
+    on a case built to be easy), so no chapter uses it. Seed 0 on continuous DST, with [0.5, 0.5] and
+    [0.1, 0.9] (60 k steps) and with scripted experts that end in 1 and 3 steps (0.7 and 8.2; 24 k steps,
+    ``time_limit=10``): both codes' deterministic policies end on the 0.7 treasure. With Q's learning rate
+    at the paper's 0.01 and σ₀ = e^−1.5, Q tells the codes apart (cross-entropy 0.01), yet they differ only
+    inside that one mode: the information term is maximized without covering the second expert."""
     limit = config.time_limit if config.absorbing else None
     pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
     e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
@@ -286,7 +291,7 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
     disc = Discriminator(task_dim, act_dim, config.hidden, *scale)
     optimizer = torch.optim.Adam(disc.parameters(), lr=config.disc_lr)
     posterior = Posterior(task_dim, act_dim, n_codes, config.hidden, *scale) if n_codes else None
-    q_optimizer = torch.optim.Adam(posterior.parameters(), lr=config.disc_lr) if n_codes else None
+    q_optimizer = torch.optim.Adam(posterior.parameters(), lr=config.posterior_lr) if n_codes else None
 
     def make():
         env = PreferenceEnv(make_env(env_id), preference)
