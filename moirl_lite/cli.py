@@ -25,9 +25,13 @@ import sys
 import time
 from dataclasses import fields, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .files import check_folder, check_input, check_output
 from .train_config import TrainConfig, config_from_dict
+
+if TYPE_CHECKING:
+    from .agents.gail import GAILConfig
 
 # Heavy modules (torch, gymnasium, MuJoCo) are imported inside the commands, after the arguments, paths and
 # configuration have been checked: a bad input is refused in a second, before any work starts.
@@ -131,11 +135,55 @@ def _learner_config(args) -> tuple[TrainConfig, list]:
     return config, true_prefs
 
 
+GAIL_FLAGS = ("steps", "seed", "hidden", "eval_every", "eval_episodes", "checkpoint_every")  # shared with TrainConfig
+
+
+def _gail_config(args) -> tuple[dict, GAILConfig]:
+    """GAIL's ``config`` block (its settings, environment and one preference) and its :class:`GAILConfig`."""
+    from .agents.gail import GAILConfig
+
+    try:
+        values = json.loads(Path(args.config).read_text()) if args.config else {}
+    except json.JSONDecodeError as err:
+        raise ValueError(f"--config {args.config}: not JSON ({err}).") from None
+    if not isinstance(values, dict):
+        raise ValueError(f"--config {args.config}: must be a JSON object of GAILConfig settings.")
+    other = [f.name for f in fields(TrainConfig) if f.name not in GAIL_FLAGS + ("algo", "env_id", "preferences")
+             and getattr(args, f.name, None) is not None]
+    if other:
+        raise ValueError(f"--algo gail does not take --{other[0].replace('_', '-')}; its settings are "
+                         f"{', '.join('--' + f.replace('_', '-') for f in GAIL_FLAGS)} and --config.")
+    env_id = values.pop("env_id", None) or args.env_id
+    values.pop("algo", None)
+    values.update({f: getattr(args, f) for f in GAIL_FLAGS if getattr(args, f, None) is not None})
+    prefs = _preferences(args.preferences) if args.preferences else values.pop("preferences", None)
+    values.pop("preferences", None)
+    if not env_id or not prefs or len(prefs) != 1:
+        raise ValueError("--algo gail learns one preference of one environment: give --env-id and one --preferences.")
+    config = GAILConfig.from_dict(values, f"--config {args.config}" if args.config else "the flags")
+    return {**config.to_dict(), "algo": "gail", "env_id": env_id, "preferences": prefs, "regime": args.regime,
+            "true_preferences": prefs}, config
+
+
+def cmd_train_gail(args) -> dict:
+    from .experiment import learn_gail
+
+    block, config = _gail_config(args)
+    if args.regime != "as-is":
+        raise ValueError("--algo gail learns from its preference's demonstrations as they are: use --regime as-is.")
+    demos = _load_demos(args.demos, block["env_id"])
+    out = learn_gail(config, block["env_id"], block["preferences"][0], demos, args.run_dir, args.test_episodes)
+    out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
+    return {"config": block, "results": out}
+
+
 def planned_train_config(args) -> dict | None:
     """The ``config`` block that ``train`` or ``train-expert`` with these arguments records (the sweep runner's
     test of "already done"); None for the other commands."""
     if args.command == "train-expert":
         return {**_expert_config(args).to_dict(), "keep_best": args.keep_best}
+    if args.command == "train" and args.algo == "gail":
+        return _gail_config(args)[0]
     if args.command == "train":
         config, true_prefs = _learner_config(args)
         return {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}
@@ -185,6 +233,9 @@ def cmd_train(args) -> dict:
     import numpy as np
 
     from . import annotation
+
+    if args.algo == "gail":
+        return cmd_train_gail(args)
 
     config, true_prefs = _learner_config(args)
     all_demos = _load_demos(args.demos, config.env_id)
@@ -305,9 +356,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_collect)
 
-    p = sub.add_parser("train", help="MOIQ, IQ or BC from demonstrations")
+    p = sub.add_parser("train", help="MOIQ, MOIQ-PA, IQ, BC or GAIL from demonstrations")
     _add_train_flags(p)
-    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc"], required=True)
+    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc", "gail"], required=True,
+                   help="gail: one preference, settings of agents.gail.GAILConfig in --config")
     p.add_argument("--expert-mix", dest="expert_mix", choices=["halves", "pooled"],
                    help="MOIQ-PA expert batch: Eq. 8's two halves (default) or all demonstrations pooled")
     p.add_argument("--window", type=lambda v: None if v == "full" else int(v),

@@ -92,6 +92,7 @@ def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episode
                  seed: int = 10_000) -> dict:
     """Vector and scalar returns per preference and the normalized return against random and expert.
 
+    ``actor`` is an :class:`~moirl_lite.nets.Actor` (its mean action is played) or a policy ``act(obs, ω)``.
     The policy is run conditioned on ``preferences``; its returns are scalarized and compared with
     the demonstrators of ``true_preferences`` (default: the same). They differ when the learner was
     told wrong labels (Table 4): π(·|s, ω_label) is judged by the preference of the expert it imitates.
@@ -99,7 +100,8 @@ def score_policy(actor, env_id: str, preferences, demos: Demonstrations, episode
     Episode i starts from reset seed ``seed + i``; the default is that of the periodic evaluations.
     """
     true_preferences = preferences if true_preferences is None else true_preferences
-    rolls = evaluate(actor_policy(actor), env_id, preferences, episodes, seed=seed, keep_paths=keep_paths)
+    act = actor_policy(actor) if isinstance(actor, torch.nn.Module) else actor  # an Actor or an act(obs, ω)
+    rolls = evaluate(act, env_id, preferences, episodes, seed=seed, keep_paths=keep_paths)
     random = random if random is not None else random_scores(env_id, true_preferences)
     expert = expert_scores(demos, true_preferences)
     summary = summarize(rolls)
@@ -167,6 +169,67 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     if sweep:
         out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
     return result, out
+
+
+def learn_gail(config, env_id: str, preference, demos: Demonstrations, run_dir=None,
+               test_episodes: int = 10) -> dict:
+    """GAIL for one preference (Table 5's baseline, :func:`~moirl_lite.agents.gail.train_gail`), scored by the
+    learners' protocol of :func:`learn_from_demos`: a periodic evaluation every ``config.eval_every`` steps
+    (at the end of the rollout that crosses it), the best one's network tested on ``test_episodes`` held-out
+    episodes, and the final network. ``run_dir/checkpoint.pt`` is written every ``config.checkpoint_every``
+    steps and resumed from when it exists. A resumed run continues from its last checkpoint but is not
+    step-for-step the uninterrupted one: Stable-Baselines3 keeps the environments' state outside it."""
+    import copy
+    import math
+    import time
+    from pathlib import Path
+
+    from .agents.gail import ppo_policy, train_gail
+    from .train import load_checkpoint, save_checkpoint
+
+    W = [list(map(float, preference))]
+    random, expert = random_scores(env_id, W), expert_scores(demos, W)
+    ckpt = Path(run_dir) / "checkpoint.pt" if run_dir else None
+    run = {"history": [], "losses": [], "best": {"step": None, "score": -math.inf, "policy": None}, "elapsed": 0.0}
+    resume = None
+    if ckpt is not None and ckpt.exists():
+        state = load_checkpoint(ckpt)
+        written, now = dict(state["config"]), config.to_dict()
+        grew = written.pop("steps") <= now.pop("steps")  # only a larger `steps` may continue a run
+        if written != now or not grew or state["env_id"] != env_id or state["preference"] != W[0]:
+            raise ValueError(f"{ckpt} was written by a different GAIL run; use another run_dir "
+                             "(only a larger `steps` may continue a run).")
+        resume, run = state["learner"], state["run"]
+    resumed_from = resume["step"] if resume else None
+    start = time.perf_counter() - run["elapsed"]
+
+    def after_round(step, ppo, disc, info, snapshot):
+        run["losses"].append([step, info])
+        if step // config.eval_every > (step - config.rollout) // config.eval_every or step >= config.steps:
+            row = {"step": step, **summarize(evaluate(ppo_policy(ppo), env_id, W, config.eval_episodes))}
+            run["history"].append(row)
+            score = float(normalized_scores(row["scalar_return"], random, expert)[0])
+            if score > run["best"]["score"]:
+                run["best"] = {"step": step, "score": score, "policy": copy.deepcopy(ppo.policy.state_dict())}
+        if ckpt is not None and (step // config.checkpoint_every > (step - config.rollout) // config.checkpoint_every
+                                 or step >= config.steps):
+            run["elapsed"] = time.perf_counter() - start
+            ckpt.parent.mkdir(parents=True, exist_ok=True)
+            save_checkpoint(ckpt, {"config": config.to_dict(), "env_id": env_id, "preference": W[0],
+                                   "learner": snapshot(), "run": run})
+
+    ppo, _ = train_gail(env_id, W[0], demos, config, callback=after_round, resume=resume)
+    best = copy.deepcopy(ppo.policy)
+    if run["best"]["policy"] is not None:
+        best.load_state_dict(run["best"]["policy"])
+    scores = lambda policy, episodes, **seed: score_policy(ppo_policy(policy), env_id, W, demos, episodes, random,
+                                                           **seed)
+    step = run["best"]["step"]
+    return {"algo": "gail", "final": scores(ppo.policy, config.eval_episodes),
+            "best": dict(scores(best, config.eval_episodes), step=step),
+            "test": dict(scores(best, test_episodes, seed=TEST_SEED), step=step, episodes=test_episodes),
+            "history": run["history"], "losses": run["losses"], "train_wall_time_s": time.perf_counter() - start,
+            "resumed_from": resumed_from}
 
 
 def read_runs(pattern: str, root=None) -> list[dict]:

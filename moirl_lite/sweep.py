@@ -432,7 +432,7 @@ def estimate_hours(jobs: list[Job], root: Path) -> tuple[float, list[str]]:
         key = (config["algo"], config["env_id"])
         rate = rates.get(key) or (sorted(by_algo[key[0]])[len(by_algo[key[0]]) // 2] if key[0] in by_algo else None)
         if key not in rates:
-            unknown.add(f"{key[0]} on {key[1]}")
+            unknown.add(f"{key[0]} on {key[1]}" + ("" if rate else " (no measured speed at all: not counted)"))
         if rate:
             hours += job.cpus * config["steps"] / rate / 3600
     return hours, sorted(unknown)

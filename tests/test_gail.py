@@ -71,3 +71,50 @@ def test_gail_recovers_a_single_expert_of_continuous_dst():
     rolls = evaluate(ppo_policy(ppo), ENV_ID, [w], episodes=10)[0]
     score = normalized_scores([rolls.scalar_returns.mean()], random_scores(ENV_ID, [w]), expert_scores(demos, [w]))
     assert score[0] >= 0.9, (score, rolls.vector_returns.mean(0))
+
+
+def test_train_gail_on_the_command_line_writes_results_resumes_and_is_recognised_as_done(tmp_path):
+    """``train --algo gail``: the learners' results format and provenance, a resumed run that only adds steps,
+    and the configuration the sweep runner compares (moirl_lite.sweep.is_done)."""
+    import json
+
+    from moirl_lite import cli
+
+    base = ["train", "--algo", "gail", "--config", str(project_root() / "configs/dst/gail.json"), "--preferences",
+            "0.5,0.5", "--demos", str(DEMOS), "--seed", "0", "--eval-every", "1024", "--checkpoint-every", "1024",
+            "--test-episodes", "2", "--run-dir", str(tmp_path / "run")]
+    first = [*base, "--steps", "2048", "--results", str(tmp_path / "a.json")]
+    assert cli.main(first) == 0
+    a = json.loads((tmp_path / "a.json").read_text())
+    assert a["provenance"]["config"] == json.loads(json.dumps(cli.planned_train_config(cli.parser().parse_args(first))))
+    res = a["results"]
+    assert res["algo"] == "gail" and [h["step"] for h in res["history"]] == [1024, 2048] and res["resumed_from"] is None
+    assert len(res["test"]["normalized_return"]) == 1 and res["test"]["episodes"] == 2
+    assert cli.main([*base, "--steps", "3072", "--results", str(tmp_path / "b.json")]) == 0
+    b = json.loads((tmp_path / "b.json").read_text())["results"]
+    assert b["resumed_from"] == 2048 and [h["step"] for h in b["history"]] == [1024, 2048, 3072]
+    assert b["history"][:2] == res["history"]
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--preferences", "0.5,0.5;0.1,0.9"], "one --preferences"),
+    (["--preferences", "0.5,0.5", "--beta", "3"], "does not take --beta"),
+    (["--preferences", "0.5,0.5", "--regime", "low"], "--regime as-is"),
+])
+def test_train_gail_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys, extra, message):
+    from moirl_lite import cli
+
+    argv = ["train", "--algo", "gail", "--config", str(project_root() / "configs/dst/gail.json"), "--demos",
+            str(DEMOS), "--results", str(tmp_path / "r.json"), *extra]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and not (tmp_path / "r.json").exists()
+
+
+def test_gail_config_refuses_unknown_and_bad_settings():
+    with pytest.raises(ValueError, match="unknown setting 'rollouts'"):
+        GAILConfig.from_dict({"rollouts": 5})
+    with pytest.raises(ValueError, match="reward="):
+        GAILConfig(reward="wasserstein")
+    with pytest.raises(ValueError, match="steps=0"):
+        GAILConfig(steps=0)

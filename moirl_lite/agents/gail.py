@@ -13,6 +13,7 @@ A :class:`DiscriminatorReward` wrapper puts that reward on the environment's ste
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,36 @@ class GAILConfig:
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
     time_limit: int = 100
     seed: int = 0
+    eval_every: int = 8192  # environment steps between periodic evaluations (at the end of a rollout)
+    eval_episodes: int = 3
+    checkpoint_every: int = 16384
+
+    def __post_init__(self):
+        self.hidden = tuple(self.hidden)
+        for name in ("steps", "rollout", "disc_epochs", "disc_batch", "time_limit", "eval_every", "eval_episodes",
+                     "checkpoint_every"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"GAILConfig {name}={value!r}: must be a whole number of at least 1.")
+        if self.reward not in ("positive", "logit"):
+            raise ValueError(f"GAILConfig reward={self.reward!r}: use 'positive' or 'logit'.")
+
+    @classmethod
+    def from_dict(cls, values: dict, source: str = "the configuration") -> GAILConfig:
+        """From plain values (a JSON file's), refusing keys it does not know."""
+        from dataclasses import fields
+
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"{source}: unknown setting {', '.join(map(repr, unknown))}; "
+                             f"GAILConfig has {', '.join(sorted(known))}.")
+        return cls(**values)
+
+    def to_dict(self) -> dict:
+        from dataclasses import asdict
+
+        return {**asdict(self), "hidden": list(self.hidden)}
 
 
 def clip_actions(actions: np.ndarray, space) -> np.ndarray:
@@ -243,13 +274,14 @@ def expert_pairs(demos, preference, time_limit: int | None = None) -> tuple[np.n
     return obs, np.concatenate([act, np.zeros((n_abs, act.shape[1]), np.float32)])
 
 
-def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig(), callback=None):
+def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig(), callback=None, resume=None):
     """GAIL for one preference (Ho & Ermon 2016, Algorithm 1, with PPO for the policy step): alternate one PPO
     rollout and update on the discriminator's reward with ``disc_epochs`` passes of the discriminator over
-    that rollout against as many expert pairs. ``callback(step, ppo, disc, info)`` runs after each round
-    (evaluation, checkpoints). Returns the PPO model and the discriminator."""
+    that rollout against as many expert pairs. ``callback(step, ppo, disc, info, snapshot)`` runs after each
+    round (evaluation, checkpoints); ``snapshot()`` is the state that ``resume=`` continues from. Returns the
+    PPO model and the discriminator."""
     e_obs, e_act = expert_pairs(demos, preference, config.time_limit if config.absorbing else None)
-    ppo, disc, _ = _adversarial(env_id, preference, e_obs, e_act, config, callback=callback)
+    ppo, disc, _ = _adversarial(env_id, preference, e_obs, e_act, config, callback=callback, resume=resume)
     return ppo, disc
 
 
@@ -276,7 +308,7 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
 
 
 def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: int = 0,
-                 info_weight: float = 0.0, callback=None):
+                 info_weight: float = 0.0, callback=None, resume=None):
     """The loop GAIL and InfoGAIL share: PPO rollouts on D's reward (+ λ₁ log Q with codes), then D and Q."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -314,6 +346,20 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
     ppo = PPO("MlpPolicy", rewards, n_steps=config.rollout, learning_rate=config.policy_lr,
               ent_coef=config.ent_coef, gamma=config.gamma, seed=config.seed, verbose=0,
               policy_kwargs={"net_arch": list(config.hidden)}, device="cpu")
+    learners = {"policy": ppo.policy, "policy_opt": ppo.policy.optimizer, "disc": disc, "disc_opt": optimizer}
+    if n_codes:
+        learners.update(posterior=posterior, posterior_opt=q_optimizer)
+
+    def snapshot() -> dict:  # everything a resumed run needs but the environments' state (SB3 keeps that)
+        return {"step": ppo.num_timesteps, "torch_rng": torch.get_rng_state(), "numpy_rng": rng.bit_generator.state,
+                **{k: copy.deepcopy(v.state_dict()) for k, v in learners.items()}}
+
+    if resume is not None:
+        for k, v in learners.items():
+            v.load_state_dict(resume[k])
+        torch.set_rng_state(resume["torch_rng"])
+        rng.bit_generator.state = resume["numpy_rng"]
+        ppo.num_timesteps = int(resume["step"])
     while ppo.num_timesteps < config.steps:
         ppo.learn(total_timesteps=config.rollout, reset_num_timesteps=False, log_interval=None)
         buffer = ppo.rollout_buffer
@@ -341,12 +387,12 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
                     q_optimizer.step()
                     info["posterior_loss"] = q_loss.item()
         if callback is not None:
-            callback(ppo.num_timesteps, ppo, disc, info)
+            callback(ppo.num_timesteps, ppo, disc, info, snapshot)
     return ppo, disc, posterior
 
 
 def ppo_policy(ppo, code: int | None = None, n_codes: int = 0):
-    """A trained PPO model as our ``act(obs, ω)`` (deterministic: the Gaussian's mean, clipped), for
+    """A trained PPO model (or its ``ppo.policy``) as our ``act(obs, ω)`` (deterministic: the Gaussian's mean, clipped), for
     :func:`~moirl_lite.evaluate.evaluate`. A GAIL learner knows one preference, so ω is not read; an InfoGAIL
     learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state (its
     observations one longer than the task's) sees live states with the flag 0."""
