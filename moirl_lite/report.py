@@ -39,12 +39,18 @@ def maybe_runs(pattern: str, root=None) -> list[dict] | None:
 
 
 def iq_runs(folder: str, n_prefs: int, root=None) -> list[dict] | None:
-    """IQ-Learn's one file per preference and seed under ``results/<folder>/`` (``"dst"``, ``"mujoco/walker"``),
-    merged into one run per seed with every preference (Table 5's IQ row; Chapters 4 and 6).
+    """IQ-Learn's runs under ``results/<folder>/``, one per seed with every preference (Table 5's IQ row)."""
+    return single_preference_runs(folder, "iq", n_prefs, root)
+
+
+def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -> list[dict] | None:
+    """A one-preference learner's files ``<learner>_pref<j>_seed<s>.json`` under ``results/<folder>/``
+    (``"dst"``, ``"mujoco/walker"``), merged into one run per seed with every preference (Table 5's IQ and GAIL
+    rows; Chapters 4 and 6).
 
     Each evaluation block the files have (``test``, ``best``, ``final``) is merged; None where a preference has
     not run yet."""
-    files = [maybe_runs(f"{folder}/iq_pref{j}_seed*.json", root) for j in range(n_prefs)]
+    files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
     if any(f is None for f in files):
         return None
     seeds = min(len(f) for f in files)

@@ -35,6 +35,11 @@ def test_iq_files_merge_into_one_run_per_seed(root):
     assert len(runs) == 2
     np.testing.assert_allclose(report.normalized(runs), [[0.5, 0.6, 0.7], [0.6, 0.7, 0.8]])
     assert report.iq_runs("mujoco/hopper", 3, root) is None  # nothing has run there
+    assert report.single_preference_runs("mujoco/walker", "gail", 3, root) is None
+    for j in range(3):  # GAIL's files follow the same pattern; only the first seed has run
+        fake_run(root, f"gail_pref{j}_seed0", [0.2 * j])
+    np.testing.assert_allclose(report.normalized(report.single_preference_runs("mujoco/walker", "gail", 3, root)),
+                               [[0.0, 0.2, 0.4]])
 
 
 def test_table5_puts_ours_beside_the_paper_and_marks_what_has_not_run(root):
