@@ -65,6 +65,30 @@ def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -
             for s in range(seeds)]
 
 
+def best_within(folder: str, learner: str, n_prefs: int, max_step: int, root=None) -> np.ndarray | None:
+    """Seeds × preferences: a one-preference learner's best periodic evaluation up to ``max_step`` environment
+    steps, as a normalized return (against its file's random and expert scores). Table 5's "best" protocol at a
+    smaller budget, read from the learning curve (Chapter 6: IQ-Learn at the steps per preference MOIQ had).
+    Like every "best" score it reuses the episodes that chose it. None where a preference has not run yet."""
+    from .evaluate import normalized_scores
+
+    files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
+    if any(f is None for f in files):
+        return None
+
+    def best(run: dict) -> float:
+        r = run["results"]
+        rows = [h for h in r["history"] if h["step"] <= max_step]
+        if not rows:
+            raise ValueError(f"no evaluation at or before step {max_step} in {folder}/{learner}_pref*.")
+        scores = [normalized_scores(h["scalar_return"], r["test"]["random_score"], r["test"]["expert_score"])[0]
+                  for h in rows]
+        return float(max(scores))
+
+    seeds = min(len(f) for f in files)
+    return np.array([[best(files[j][s]) for j in range(n_prefs)] for s in range(seeds)])
+
+
 def normalized(runs: list[dict] | None, which: str = "test") -> np.ndarray | None:
     """Seeds × preferences normalized returns: ``test`` (held-out episodes) or ``best`` (the ones that chose it)."""
     return None if runs is None else np.array([r["results"][which]["normalized_return"] for r in runs], dtype=float)

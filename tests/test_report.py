@@ -143,3 +143,17 @@ def test_loss_table_reads_the_first_and_last_logged_updates():
     lines = report.loss_table({"v0": {"results": {"losses": log}}, "value": None}).splitlines()
     assert lines[2] == "| v0 | 0.25 → 4.50 | -390 | 69 |"
     assert lines[3] == "| value | not run | – | – |"
+
+
+def test_best_within_reads_the_learning_curve_up_to_a_budget(tmp_path):
+    for j in range(2):
+        history = [{"step": k * 1000, "scalar_return": [10.0 * k + j]} for k in (1, 2, 3)]
+        test = {"random_score": [0.0], "expert_score": [40.0], "normalized_return": [0.0]}
+        write_results(tmp_path / f"results/x/iq_pref{j}_seed0.json", {"history": history, "test": test},
+                      {"command": [], "config": {}})
+    np.testing.assert_allclose(report.best_within("x", "iq", 2, 2000, tmp_path), [[0.5, 21 / 40]])
+    np.testing.assert_allclose(report.best_within("x", "iq", 2, 10_000, tmp_path), [[0.75, 31 / 40]])
+    assert report.best_within("x", "gail", 2, 2000, tmp_path) is None
+    with pytest.raises(ValueError, match="no evaluation at or before step 500"):
+        report.best_within("x", "iq", 2, 500, tmp_path)
+
