@@ -41,6 +41,7 @@ IMPLEMENTATIONS = {  # name -> (module it needs, what it is)
     "SBX SAC": ("sbx", "SBX SAC (Stable-Baselines-Jax)"),
     "ours MOIQ 128": ("torch", "moirl_lite.train(algo='moiq'), 3 preferences, 128×128"),
     "ours MOIQ 256": ("torch", "moirl_lite.train(algo='moiq'), 3 preferences, 256×256"),
+    "ours GAIL": ("stable_baselines3", "moirl_lite.agents.gail.train_gail (SB3 PPO, 100×100), one preference"),
 }
 
 
@@ -99,18 +100,39 @@ def run_stable_baselines(name: str, steps: int) -> float:
     return time.perf_counter() - start
 
 
+def run_gail(steps: int) -> tuple[float, int]:
+    """GAIL on [0.9, 0.1]'s demonstrations, rollouts of 2 048 steps; returns the seconds and the steps taken
+    (``steps`` rounded up to whole rollouts)."""
+    import moirl_lite  # noqa: F401
+    import torch
+
+    from moirl_lite.agents.gail import GAILConfig, train_gail
+    from moirl_lite.demos import Demonstrations
+
+    torch.set_num_threads(1)
+    demos = Demonstrations.load(ROOT / "data/mujoco/halfcheetah/demos.npz")
+    start = time.perf_counter()
+    ppo, _ = train_gail(ENV_ID, PREFS[0], demos, GAILConfig(steps=steps, rollout=2048, time_limit=1000))
+    return time.perf_counter() - start, ppo.num_timesteps
+
+
 def child(name: str, steps: int) -> None:
-    seconds = run_ours(name, steps) if name.startswith("ours") else run_stable_baselines(name, steps)
-    print(json.dumps({"seconds": seconds}))
+    if name == "ours GAIL":
+        seconds, steps = run_gail(steps)
+    else:
+        seconds = run_ours(name, steps) if name.startswith("ours") else run_stable_baselines(name, steps)
+    print(json.dumps({"seconds": seconds, "steps": steps}))
 
 
-def timed(name: str, steps: int, core: int, code: Path = ROOT) -> float:
+def timed(name: str, steps: int, core: int, code: Path = ROOT) -> tuple[float, int]:
+    """Seconds and environment steps of one fresh training process."""
     env = {**os.environ, "PYTHONPATH": str(code)}
     done = subprocess.run([*pinned(core), sys.executable, __file__, "--child", name, str(steps)], env=env,
                           capture_output=True, text=True, cwd=ROOT)
     if done.returncode != 0:
         raise SystemExit(f"{name} ({steps} steps) failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])["seconds"]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    return out["seconds"], out.get("steps", steps)
 
 
 def worktree(commit: str) -> Path:
@@ -214,7 +236,8 @@ def main() -> None:
     for r in range(args.rounds):
         for name in names:
             where = code.get(name, ROOT)
-            rate = args.steps / (timed(name, a + args.steps, args.core, where) - timed(name, a, args.core, where))
+            (t_b, n_b), (t_a, n_a) = timed(name, a + args.steps, args.core, where), timed(name, a, args.core, where)
+            rate = (n_b - n_a) / (t_b - t_a)
             rounds[name].append(rate)
             print(f"round {r + 1}/{args.rounds}: {name}: {rate:.1f} env steps/s", flush=True)
     best = {name: max(rates) for name, rates in rounds.items()}
