@@ -101,7 +101,7 @@ def imbalanced(demos: Demonstrations, counts, labeled: int = 1, seed: int = 0) -
     return out
 
 
-REGIMES = ("as-is", "full", "low", "one-percent", "noisy", "imbalanced:x,y,z")
+REGIMES = ("as-is", "full", "low", "one-percent", "noisy", "imbalanced:x,y,z", "demos:k")
 
 
 def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstrations:
@@ -109,7 +109,8 @@ def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstra
 
     ``as-is`` keeps the file's labels; ``full``; ``low`` = 10 per preference, 1 labelled; ``one-percent``
     = 100 per preference, 1 labelled; ``noisy`` = ``low`` with Table 4's wrong labels;
-    ``imbalanced:x,y,z`` = Figure 9's counts, 1 labelled each. ``seed`` picks the labelled ones.
+    ``imbalanced:x,y,z`` = Figure 9's counts, 1 labelled each; ``demos:k`` = the first k of each preference,
+    all labelled (Chapter 6's demonstration count). ``seed`` picks the labelled ones.
     """
     if regime == "as-is":
         return demos
@@ -123,6 +124,9 @@ def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstra
         return noisy(subsample(demos, 10, 1, seed))
     if regime.startswith("imbalanced:"):
         return imbalanced(demos, [int(c) for c in regime.split(":", 1)[1].split(",")], 1, seed)
+    if regime.startswith("demos:"):
+        k = int(regime.split(":", 1)[1])
+        return imbalanced(demos, [k] * len(_groups(demos)), k, seed)
     raise ValueError(f"Unknown annotation regime {regime!r}; choose one of {REGIMES}.")
 
 

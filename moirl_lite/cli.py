@@ -370,7 +370,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--test-episodes", dest="test_episodes", type=int, default=10,
                    help="held-out episodes per preference that test the best network (results' 'test')")
     p.add_argument("--regime", default="as-is", help="annotation regime: as-is, full, low, one-percent, noisy or "
-                   "imbalanced:x,y,z (Chapter 5)")
+                   "imbalanced:x,y,z (Chapter 5), demos:k (the first k per preference, all labelled)")
     p.add_argument("--disentangle", type=int, default=0, metavar="EPISODES",
                    help="also report NMI/ENT (Table 1) from this many rollouts per preference")
     p.add_argument("--actor-out", dest="actor_out", help="save the best network here (.pt)")

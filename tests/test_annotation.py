@@ -206,6 +206,10 @@ def test_apply_regime_names_and_noisy_preferences(demos):
                                [annotation.TABLE4_NOISY_2D[tuple(w)] for w in noisy.preference[noisy.annotated]])
     imb = annotation.apply_regime(demos, "imbalanced:10,5,1")
     assert imb.n_episodes == 16 and int(imb.annotated.sum()) == 3
+    one = annotation.apply_regime(demos, "demos:1")  # the first demonstration of each preference, labelled
+    assert one.n_episodes == 3 and one.annotated.all()
+    first = [int(np.flatnonzero(np.all(np.isclose(demos.preference, w), axis=1))[0]) for w in PREFS]
+    np.testing.assert_array_equal(one.obs, demos.select(np.array(first)).obs)
     assert annotation.label_preferences("noisy", PREFS) == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
     assert annotation.label_preferences("low", PREFS) == PREFS
     with pytest.raises(ValueError, match="regime"):
