@@ -101,7 +101,19 @@ def imbalanced(demos: Demonstrations, counts, labeled: int = 1, seed: int = 0) -
     return out
 
 
-REGIMES = ("as-is", "full", "low", "one-percent", "noisy", "imbalanced:x,y,z", "demos:k")
+def every_nth_step(demos: Demonstrations, n: int) -> Demonstrations:
+    """Every n-th transition of each trajectory, from its first (GAIL's and IQ-Learn's subsampled demonstrations,
+    Ho & Ermon 2016). A trajectory's end flag survives only where its last step is kept."""
+    if n < 1:
+        raise ValueError(f"every {n}-th step: n must be at least 1.")
+    keep = np.concatenate([np.arange(s, s + length, n) for s, length in zip(demos.starts, demos.lengths)])
+    per_step = {k: getattr(demos, k)[keep] for k in ("obs", "act", "reward", "next_obs", "terminated", "truncated")}
+    lengths = (demos.lengths + n - 1) // n
+    return Demonstrations(env_id=demos.env_id, **per_step, lengths=lengths, preference=demos.preference,
+                          label=demos.label, annotated=demos.annotated)
+
+
+REGIMES = ("as-is", "full", "low", "one-percent", "noisy", "imbalanced:x,y,z", "demos:k", "demos:k/n")
 
 
 def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstrations:
@@ -110,7 +122,8 @@ def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstra
     ``as-is`` keeps the file's labels; ``full``; ``low`` = 10 per preference, 1 labelled; ``one-percent``
     = 100 per preference, 1 labelled; ``noisy`` = ``low`` with Table 4's wrong labels;
     ``imbalanced:x,y,z`` = Figure 9's counts, 1 labelled each; ``demos:k`` = the first k of each preference,
-    all labelled (Chapter 6's demonstration count). ``seed`` picks the labelled ones.
+    all labelled (Chapter 6's demonstration count), ``demos:k/n`` = those with every n-th step only.
+    ``seed`` picks the labelled ones.
     """
     if regime == "as-is":
         return demos
@@ -125,8 +138,11 @@ def apply_regime(demos: Demonstrations, regime: str, seed: int = 0) -> Demonstra
     if regime.startswith("imbalanced:"):
         return imbalanced(demos, [int(c) for c in regime.split(":", 1)[1].split(",")], 1, seed)
     if regime.startswith("demos:"):
-        k = int(regime.split(":", 1)[1])
-        return imbalanced(demos, [k] * len(_groups(demos)), k, seed)
+        k, _, n = regime.split(":", 1)[1].partition("/")
+        if not k.isdigit() or not (n.isdigit() or n == ""):
+            raise ValueError(f"Regime {regime!r}: write demos:k or demos:k/n, with whole numbers.")
+        first = imbalanced(demos, [int(k)] * len(_groups(demos)), int(k), seed)
+        return every_nth_step(first, int(n)) if n else first
     raise ValueError(f"Unknown annotation regime {regime!r}; choose one of {REGIMES}.")
 
 

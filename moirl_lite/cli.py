@@ -254,7 +254,7 @@ def cmd_train(args) -> dict:
 
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs,
-                                   test_episodes=args.test_episodes)
+                                   test_episodes=args.test_episodes, expert_demos=all_demos)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
     best = best_network(result)  # what the results' "best" scores and sweep describe
     if args.disentangle:  # Table 1: NMI/ENT of the best network's sampled episodes, classified by a net fitted to all demos

@@ -133,7 +133,8 @@ def best_network(result: TrainResult):
 
 def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
                      sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False,
-                     true_preferences=None, test_episodes: int = 10) -> tuple[TrainResult, dict]:
+                     true_preferences=None, test_episodes: int = 10,
+                     expert_demos: Demonstrations | None = None) -> tuple[TrainResult, dict]:
     """Train MOIQ / IQ / BC on ``demos`` and score it: per-preference returns, normalized return, sweep.
 
     Scores are reported twice: for the final network (``final``) and for the network of the
@@ -143,11 +144,14 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     :data:`TEST_SEED`), as the paper's Table 2 tests its best model afresh. The transfer sweep uses the best network. For IQ
     (single-objective) pass one preference in ``config.preferences``. ``true_preferences`` are the
     demonstrators' real preferences when the learner was told others (see :func:`score_policy`).
+    ``expert_demos`` are the demonstrations whose mean return is the expert's score (default: ``demos``); the
+    command line passes the whole file, so a learner given some of it is still measured against every one.
     """
     torch.set_num_threads(1)
+    scored = demos if expert_demos is None else expert_demos
     W_true = np.asarray(config.preferences if true_preferences is None else true_preferences, dtype=float)
     random = random_scores(config.env_id, W_true)
-    expert = expert_scores(demos, W_true)
+    expert = expert_scores(scored, W_true)
 
     def mean_normalized(row):
         scores = (np.asarray(row["vector_return"]) * W_true).sum(1)
@@ -155,12 +159,12 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
 
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
     episodes = config.eval_episodes
-    score = lambda actor: score_policy(actor, config.env_id, config.preferences, demos, episodes, random,
+    score = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, episodes, random,
                                        keep_paths, W_true.tolist())
     final = score(result.agent.actor)
     best_actor = best_network(result)
     best = score(best_actor)
-    test = score_policy(best_actor, config.env_id, config.preferences, demos, test_episodes, random,
+    test = score_policy(best_actor, config.env_id, config.preferences, scored, test_episodes, random,
                         true_preferences=W_true.tolist(), seed=TEST_SEED)
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
            "test": dict(test, step=result.best_step, episodes=test_episodes),

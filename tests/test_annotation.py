@@ -210,6 +210,14 @@ def test_apply_regime_names_and_noisy_preferences(demos):
     assert one.n_episodes == 3 and one.annotated.all()
     first = [int(np.flatnonzero(np.all(np.isclose(demos.preference, w), axis=1))[0]) for w in PREFS]
     np.testing.assert_array_equal(one.obs, demos.select(np.array(first)).obs)
+    sparse = annotation.apply_regime(demos, "demos:1/4")  # and every 4th step of it, from the first
+    np.testing.assert_array_equal(sparse.lengths, (one.lengths + 3) // 4)
+    np.testing.assert_array_equal(sparse.obs[: sparse.lengths[0]], one.obs[: one.lengths[0]][::4])
+    kept_last = (one.lengths - 1) % 4 == 0  # an end flag survives only with its step
+    ends = np.cumsum(sparse.lengths) - 1
+    np.testing.assert_array_equal(sparse.terminated[ends] | sparse.truncated[ends], kept_last)
+    with pytest.raises(ValueError, match="demos:k or demos:k/n"):
+        annotation.apply_regime(demos, "demos:one")
     assert annotation.label_preferences("noisy", PREFS) == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
     assert annotation.label_preferences("low", PREFS) == PREFS
     with pytest.raises(ValueError, match="regime"):

@@ -165,3 +165,19 @@ def test_train_expert_keep_best_saves_the_best_evaluation(tmp_path):
     actor, _ = load_actor(tmp_path / "e.pt")
     for k, v in actor.state_dict().items():
         assert torch.equal(v, state["best_actor"][k])
+
+
+def test_a_learner_given_some_demonstrations_is_scored_against_all_of_them(tmp_path):
+    """``--regime demos:1/5``: BC learns from every 5th step of one demonstration per preference, and its
+    normalized return still has the whole file's expert score (the mean of all ten), not that fragment's."""
+    from moirl_lite.config import project_root
+    from moirl_lite.experiment import expert_scores
+
+    path = project_root() / "data/dst/demos.npz"
+    run(["train", "--algo", "bc", "--demos", str(path), "--regime", "demos:1/5", "--steps", "50", "--eval-every",
+         "50", "--hidden", "16,16", "--no-sweep", "--test-episodes", "1", "--no-progress",
+         "--results", str(tmp_path / "bc.json")])
+    out = read_results(tmp_path / "bc.json")["results"]
+    demos = Demonstrations.load(path)
+    assert out["trajectories"] == 3 and out["annotated"] == 3
+    assert out["test"]["expert_score"] == pytest.approx(expert_scores(demos, out["test"]["preferences"]))
