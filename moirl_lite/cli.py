@@ -153,11 +153,15 @@ def _gail_config(args) -> tuple[dict, GAILConfig]:
     if other:
         raise ValueError(f"--algo gail does not take --{other[0].replace('_', '-')}; its settings are "
                          f"{', '.join('--' + f.replace('_', '-') for f in GAIL_FLAGS)} and --config.")
+    unsupported = [flag for flag, given in (("--actor-out", args.actor_out), ("--disentangle", args.disentangle),
+                                            ("--keep-paths", args.keep_paths)) if given]
+    if unsupported:
+        raise ValueError(f"--algo gail does not take {unsupported[0]} yet (its policy is a PPO model, not an Actor).")
     env_id = values.pop("env_id", None) or args.env_id
     values.pop("algo", None)
     values.update({f: getattr(args, f) for f in GAIL_FLAGS if getattr(args, f, None) is not None})
-    prefs = _preferences(args.preferences) if args.preferences else values.pop("preferences", None)
-    values.pop("preferences", None)
+    file_prefs = values.pop("preferences", None)
+    prefs = _preferences(args.preferences) if args.preferences else file_prefs
     if not env_id or not prefs or len(prefs) != 1:
         raise ValueError("--algo gail learns one preference of one environment: give --env-id and one --preferences.")
     config = GAILConfig.from_dict(values, f"--config {args.config}" if args.config else "the flags")
@@ -370,7 +374,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--test-episodes", dest="test_episodes", type=int, default=10,
                    help="held-out episodes per preference that test the best network (results' 'test')")
     p.add_argument("--regime", default="as-is", help="annotation regime: as-is, full, low, one-percent, noisy or "
-                   "imbalanced:x,y,z (Chapter 5), demos:k (the first k per preference, all labelled)")
+                   "imbalanced:x,y,z (Chapter 5), demos:k or demos:k/n (the first k per preference, all labelled; "
+                   "every n-th step)")
     p.add_argument("--disentangle", type=int, default=0, metavar="EPISODES",
                    help="also report NMI/ENT (Table 1) from this many rollouts per preference")
     p.add_argument("--actor-out", dest="actor_out", help="save the best network here (.pt)")

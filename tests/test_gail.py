@@ -100,6 +100,7 @@ def test_train_gail_on_the_command_line_writes_results_resumes_and_is_recognised
     (["--preferences", "0.5,0.5;0.1,0.9"], "one --preferences"),
     (["--preferences", "0.5,0.5", "--beta", "3"], "does not take --beta"),
     (["--preferences", "0.5,0.5", "--regime", "low"], "--regime as-is"),
+    (["--preferences", "0.5,0.5", "--actor-out", "a.pt"], "does not take --actor-out"),
 ])
 def test_train_gail_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys, extra, message):
     from moirl_lite import cli
