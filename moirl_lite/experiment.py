@@ -207,16 +207,18 @@ def learn_gail(config, env_id: str, preference, demos: Demonstrations, run_dir=N
     resumed_from = resume["step"] if resume else None
     start = time.perf_counter() - run["elapsed"]
 
+    def crossed(every: int, step: int) -> bool:  # this round passed a multiple of `every`, or ended the run
+        return step // every > (step - config.rollout) // every or step >= config.steps
+
     def after_round(step, ppo, disc, info, snapshot):
         run["losses"].append([step, info])
-        if step // config.eval_every > (step - config.rollout) // config.eval_every or step >= config.steps:
+        if crossed(config.eval_every, step):
             row = {"step": step, **summarize(evaluate(ppo_policy(ppo), env_id, W, config.eval_episodes))}
             run["history"].append(row)
             score = float(normalized_scores(row["scalar_return"], random, expert)[0])
             if score > run["best"]["score"]:
                 run["best"] = {"step": step, "score": score, "policy": copy.deepcopy(ppo.policy.state_dict())}
-        if ckpt is not None and (step // config.checkpoint_every > (step - config.rollout) // config.checkpoint_every
-                                 or step >= config.steps):
+        if ckpt is not None and crossed(config.checkpoint_every, step):
             run["elapsed"] = time.perf_counter() - start
             ckpt.parent.mkdir(parents=True, exist_ok=True)
             save_checkpoint(ckpt, {"config": config.to_dict(), "env_id": env_id, "preference": W[0],
