@@ -43,6 +43,12 @@ def iq_runs(folder: str, n_prefs: int, root=None) -> list[dict] | None:
     return single_preference_runs(folder, "iq", n_prefs, root)
 
 
+def _preference_files(folder: str, learner: str, n_prefs: int, root=None) -> list[list[dict]] | None:
+    """``<learner>_pref<j>_seed*.json`` under ``results/<folder>/`` for each preference j; None if one is missing."""
+    files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
+    return None if any(f is None for f in files) else files
+
+
 def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -> list[dict] | None:
     """A one-preference learner's files ``<learner>_pref<j>_seed<s>.json`` under ``results/<folder>/``
     (``"dst"``, ``"mujoco/walker"``), merged into one run per seed with every preference (Table 5's IQ and GAIL
@@ -50,8 +56,8 @@ def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -
 
     Each evaluation block the files have (``test``, ``best``, ``final``) is merged; None where a preference has
     not run yet."""
-    files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
-    if any(f is None for f in files):
+    files = _preference_files(folder, learner, n_prefs, root)
+    if files is None:
         return None
     seeds = min(len(f) for f in files)
     keys = ("normalized_return", "vector_return", "length")
@@ -72,8 +78,8 @@ def best_within(folder: str, learner: str, n_prefs: int, max_step: int, root=Non
     Like every "best" score it reuses the episodes that chose it. None where a preference has not run yet."""
     from .evaluate import normalized_scores
 
-    files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
-    if any(f is None for f in files):
+    files = _preference_files(folder, learner, n_prefs, root)
+    if files is None:
         return None
 
     def best(run: dict) -> float:

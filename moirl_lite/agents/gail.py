@@ -298,8 +298,8 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     on a case built to be easy), so no chapter uses it. Seed 0 on continuous DST, with [0.5, 0.5] and
     [0.1, 0.9] (60 k steps) and with scripted experts that end in 1 and 3 steps (0.7 and 8.2; 24 k steps,
     ``time_limit=10``): both codes' deterministic policies end on the 0.7 treasure. With Q's learning rate
-    at the paper's 0.01 and σ₀ = e^−1.5, Q tells the codes apart (cross-entropy 0.01), yet they differ only
-    inside that one mode: the information term is maximized without covering the second expert. A posterior
+    at the paper's 0.01 and PPO's initial σ lowered by hand to e^−1.5, Q tells the codes apart (cross-entropy
+    0.01), yet they differ only inside that one mode: the information term is maximized without covering the second expert. A posterior
     on states alone, Q(c | s), which only states the codes visit can satisfy, did not separate them either."""
     limit = config.time_limit if config.absorbing else None
     pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
@@ -393,9 +393,9 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
 
 
 def ppo_policy(ppo, code: int | None = None, n_codes: int = 0):
-    """A trained PPO model (or its ``ppo.policy``) as our ``act(obs, ω)`` (deterministic: the Gaussian's mean, clipped), for
-    :func:`~moirl_lite.evaluate.evaluate`. A GAIL learner knows one preference, so ω is not read; an InfoGAIL
-    learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state (its
+    """A trained PPO model (or its ``ppo.policy``) as our ``act(obs, ω)`` (deterministic: the Gaussian's mean,
+    clipped), for :func:`~moirl_lite.evaluate.evaluate`. A GAIL learner knows one preference, so ω is not read;
+    an InfoGAIL learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state (its
     observations one longer than the task's) sees live states with the flag 0."""
     space, dim = ppo.action_space, ppo.observation_space.shape[0]
     one_hot = np.eye(n_codes, dtype=np.float32)[code] if n_codes else np.zeros(0, np.float32)
