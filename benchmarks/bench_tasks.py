@@ -13,13 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_throughput import ROOT, WARMUP, one_thread, pinned  # noqa: E402
+from bench_throughput import ROOT, WARMUP, one_thread, run_child  # noqa: E402
 
 TASKS = {  # task -> (environment, one expert preference, number of experts in the paper)
     "halfcheetah": ("mo-halfcheetah-v5", [0.9, 0.1], 3),
@@ -48,11 +47,7 @@ def child(task: str, steps: int) -> None:
 
 
 def seconds(task: str, steps: int, core: int) -> float:
-    done = subprocess.run([*pinned(core), sys.executable, __file__, "--child", task, str(steps)], capture_output=True,
-                          text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    if done.returncode != 0:
-        raise SystemExit(f"{task} ({steps} steps) failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])["seconds"]
+    return run_child(__file__, task, steps, core)["seconds"]
 
 
 def table(rates: dict, meta: dict) -> str:

@@ -124,14 +124,19 @@ def child(name: str, steps: int) -> None:
     print(json.dumps({"seconds": seconds, "steps": steps}))
 
 
-def timed(name: str, steps: int, core: int, code: Path = ROOT) -> tuple[float, int]:
-    """Seconds and environment steps of one fresh training process."""
+def run_child(script: str, name: str, steps: int, core: int, code: Path = ROOT) -> dict:
+    """``script --child NAME STEPS`` in a fresh process pinned to ``core``; the JSON its last line prints."""
     env = {**os.environ, "PYTHONPATH": str(code)}
-    done = subprocess.run([*pinned(core), sys.executable, __file__, "--child", name, str(steps)], env=env,
+    done = subprocess.run([*pinned(core), sys.executable, script, "--child", name, str(steps)], env=env,
                           capture_output=True, text=True, cwd=ROOT)
     if done.returncode != 0:
         raise SystemExit(f"{name} ({steps} steps) failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
-    out = json.loads(done.stdout.strip().splitlines()[-1])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def timed(name: str, steps: int, core: int, code: Path = ROOT) -> tuple[float, int]:
+    """Seconds and environment steps of one fresh training process."""
+    out = run_child(__file__, name, steps, core, code)
     return out["seconds"], out.get("steps", steps)
 
 

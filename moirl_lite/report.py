@@ -76,20 +76,15 @@ def best_within(folder: str, learner: str, n_prefs: int, max_step: int, root=Non
     steps, as a normalized return (against its file's random and expert scores). Table 5's "best" protocol at a
     smaller budget, read from the learning curve (Chapter 6: IQ-Learn at the steps per preference MOIQ had).
     Like every "best" score it reuses the episodes that chose it. None where a preference has not run yet."""
-    from .evaluate import normalized_scores
-
     files = _preference_files(folder, learner, n_prefs, root)
     if files is None:
         return None
 
     def best(run: dict) -> float:
-        r = run["results"]
-        rows = [h for h in r["history"] if h["step"] <= max_step]
-        if not rows:
+        steps, values = learning_curve(run)
+        if not (steps <= max_step).any():
             raise ValueError(f"no evaluation at or before step {max_step} in {folder}/{learner}_pref*.")
-        scores = [normalized_scores(h["scalar_return"], r["test"]["random_score"], r["test"]["expert_score"])[0]
-                  for h in rows]
-        return float(max(scores))
+        return float(values[steps <= max_step, 0].max())
 
     seeds = min(len(f) for f in files)
     return np.array([[best(files[j][s]) for j in range(n_prefs)] for s in range(seeds)])

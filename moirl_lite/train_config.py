@@ -138,9 +138,14 @@ def config_from_dict(values: dict, source: str = "the configuration") -> TrainCo
     """A :class:`TrainConfig` from plain values (a JSON file's), refusing keys it does not know."""
     if not isinstance(values, dict):
         raise ValueError(f"{source} must be a JSON object of TrainConfig settings, not {type(values).__name__}.")
-    known = {f.name for f in fields(TrainConfig)}
+    refuse_unknown(values, TrainConfig, source)
+    return TrainConfig(**values)
+
+
+def refuse_unknown(values: dict, cls, source: str) -> None:
+    """One line naming the keys of ``values`` that the dataclass ``cls`` has no field for, and its fields."""
+    known = {f.name for f in fields(cls)}
     unknown = sorted(set(values) - known)
     if unknown:
         raise ValueError(f"{source}: unknown setting {', '.join(map(repr, unknown))}; "
-                         f"TrainConfig has {', '.join(sorted(known))}.")
-    return TrainConfig(**values)
+                         f"{cls.__name__} has {', '.join(sorted(known))}.")

@@ -107,13 +107,9 @@ class GAILConfig:
     @classmethod
     def from_dict(cls, values: dict, source: str = "the configuration") -> GAILConfig:
         """From plain values (a JSON file's), refusing keys it does not know."""
-        from dataclasses import fields
+        from ..train_config import refuse_unknown
 
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"{source}: unknown setting {', '.join(map(repr, unknown))}; "
-                             f"GAILConfig has {', '.join(sorted(known))}.")
+        refuse_unknown(values, cls, source)
         return cls(**values)
 
     def to_dict(self) -> dict:
