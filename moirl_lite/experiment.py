@@ -6,11 +6,13 @@ Taught in Chapter 4.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 
 from .demos import Demonstrations, collect_demonstrations
-from .envs.preference import make_env
+from .envs.preference import make_env, reward_dim
 from .evaluate import actor_policy, evaluate, normalized_scores, random_policy, summarize, transfer
 from .nets import save_actor
 from .preferences import sweep_for
@@ -50,14 +52,22 @@ def random_scores(env_id: str, preferences, episodes: int = 100, seed: int = 0) 
     """Mean ωᵀ-return of uniformly random actions for each preference (the 0 of normalized return).
 
     Random actions ignore ω, so one set of ``episodes`` serves every preference: their mean vector return,
-    scalarized by each ω (the first preference's score is what a rollout under it alone would give).
+    scalarized by each ω (the first preference's score is what a rollout under it alone would give). The mean
+    is computed once per process for each environment, episode count and seed: on MuJoCo, 100 random episodes
+    are 100 000 environment steps.
     """
+    returns = np.array(_random_vector_return(env_id, int(episodes), int(seed)))
+    return [float(returns @ w) for w in np.atleast_2d(np.asarray(preferences, dtype=float))]
+
+
+@functools.lru_cache(maxsize=64)
+def _random_vector_return(env_id: str, episodes: int, seed: int) -> tuple[float, ...]:
     env = make_env(env_id)
     policy = random_policy(env.action_space, seed)
+    first = np.zeros(reward_dim(env))
+    first[0] = 1.0  # any ω: the rollout's vector returns do not depend on it
     env.close()
-    W = np.atleast_2d(np.asarray(preferences, dtype=float))
-    returns = evaluate(policy, env_id, W[:1], episodes, seed)[0].mean_vector_return
-    return [float(returns @ w) for w in W]
+    return tuple(evaluate(policy, env_id, [first], episodes, seed)[0].mean_vector_return.tolist())
 
 
 def expert_scores(demos: Demonstrations, preferences) -> list[float]:
@@ -134,7 +144,8 @@ def best_network(result: TrainResult):
 def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
                      sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False,
                      true_preferences=None, test_episodes: int = 10,
-                     expert_demos: Demonstrations | None = None) -> tuple[TrainResult, dict]:
+                     expert_demos: Demonstrations | None = None, random_episodes: int = 100
+                     ) -> tuple[TrainResult, dict]:
     """Train MOIQ / IQ / BC on ``demos`` and score it: per-preference returns, normalized return, sweep.
 
     Scores are reported twice: for the final network (``final``) and for the network of the
@@ -146,11 +157,12 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     demonstrators' real preferences when the learner was told others (see :func:`score_policy`).
     ``expert_demos`` are the demonstrations whose mean return is the expert's score (default: ``demos``); the
     command line passes the whole file, so a learner given some of it is still measured against every one.
+    ``random_episodes`` random episodes are the 0 of the normalized return (:func:`random_scores`).
     """
     torch.set_num_threads(1)
     scored = demos if expert_demos is None else expert_demos
     W_true = np.asarray(config.preferences if true_preferences is None else true_preferences, dtype=float)
-    random = random_scores(config.env_id, W_true)
+    random = random_scores(config.env_id, W_true, random_episodes)
     expert = expert_scores(scored, W_true)
 
     def mean_normalized(row):

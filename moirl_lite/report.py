@@ -242,10 +242,14 @@ def annotation_table(regimes: dict[str, list[dict]], prefs) -> str:
     return "\n".join(rows)
 
 
-def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int = 2000, seed: int = 0) -> str:
+def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None = None, seed: int = 0) -> str:
     """The IQM rows of Chapter 6.7 (Agarwal et al. 2021): per task and learner, the interquartile mean of its
-    seeds × preferences normalized returns, a 95 % stratified-bootstrap interval, and the plain mean."""
+    seeds × preferences normalized returns, a 95 % stratified-bootstrap interval over ``reps`` resamples
+    (default 2 000, 200 in fast mode), and the plain mean."""
+    from .config import budget
     from .metrics import iqm, iqm_interval
+
+    reps = budget(2000, 200) if reps is None else reps
 
     rows = ["| task | algorithm | runs × preferences | IQM | 95 % bootstrap interval | mean |",
             "|---|---|---|---|---|---|"]

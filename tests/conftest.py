@@ -1,5 +1,12 @@
 """Fixtures shared by several test files."""
 
+import os
+
+# One thread per process, as the command line trains: `make test` runs one pytest-xdist worker per core, and
+# workers (and the notebook kernels they start, which inherit this) with a thread per core each wait on one
+# another. Measured on 2 cores: 5 min 15 s with torch's default threads, 4 min 1 s with one.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import pytest
 
 import moirl_lite  # noqa: F401  (sets the numerics mode before any test module imports torch)

@@ -109,8 +109,8 @@ def test_done_means_same_command_and_configuration(tmp_path):
     assert not sweep.is_done(job, root)  # the configuration file changed: the job runs again
 
 
-TINY = ("train --algo moiq --config configs/dst/moiq.json --steps 1200 --warmup 100 --hidden 32,32 --batch-size 32 "
-        "--eval-every 400 --checkpoint-every 300 --no-sweep --test-episodes 1 --demos data/dst/demos.npz --no-progress "
+TINY = ("train --algo moiq --config configs/dst/moiq.json --steps 800 --warmup 100 --hidden 32,32 --batch-size 32 "
+        "--eval-every 400 --checkpoint-every 200 --no-sweep --test-episodes 1 --demos data/dst/demos.npz --no-progress "
         "--seed {seed} --run-dir runs/{name} --results results/{name}.json")
 
 

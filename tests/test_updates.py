@@ -191,16 +191,19 @@ def test_rollout_and_summary_of_scripted_policies_are_known():
 def test_expert_random_and_normalized_scores_are_known():
     from moirl_lite.demos import collect_demonstrations
     from moirl_lite.envs.continuous_dst import ENV_ID
-    from moirl_lite.evaluate import normalized_scores
+    from moirl_lite.envs.preference import make_env
+    from moirl_lite.evaluate import evaluate, normalized_scores, random_policy
     from moirl_lite.experiment import expert_scores, random_scores
 
     demos = collect_demonstrations(down, ENV_ID, [0.5, 0.5], episodes=3)
     assert expert_scores(demos, [[0.5, 0.5]]) == pytest.approx([0.5 * 0.7 - 0.5])
-    # one preference per call: the same random episodes each time, so the score must be linear in ω
-    (treasure,), (time,), (half,) = (random_scores(ENV_ID, [w], episodes=20) for w in ([1, 0], [0, 1], [0.5, 0.5]))
+    # random actions ignore ω: episodes played under each ω itself score what one set scalarized by ω does
+    W = [[1, 0], [0, 1], [0.5, 0.5]]
+    played = [evaluate(random_policy(make_env(ENV_ID).action_space), ENV_ID, [w], 20, seed=0)[0] for w in W]
+    treasure, time, half = (r.scalar_returns.mean() for r in played)
     assert time <= -1 and treasure >= 0 and half == pytest.approx((treasure + time) / 2)
-    # several preferences in one call: one set of random episodes, scalarized by each ω
-    assert random_scores(ENV_ID, [[1, 0], [0, 1], [0.5, 0.5]], episodes=20) == pytest.approx([treasure, time, half])
+    assert random_scores(ENV_ID, W, episodes=20) == pytest.approx([treasure, time, half])
+    assert random_scores(ENV_ID, W[1:], episodes=20) == pytest.approx([time, half])  # the cached mean, rescaled
     np.testing.assert_allclose(normalized_scores([5.0, -1.0], [-10.0, -3.0], [10.0, 1.0]), [0.75, 0.5])
 
 

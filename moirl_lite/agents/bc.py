@@ -9,6 +9,7 @@ from __future__ import annotations
 import torch
 
 from ..nets import Actor
+from ..optim import Adam
 from .buffer import Batch
 
 
@@ -19,7 +20,7 @@ class BC:
                  obs_low=None, obs_high=None):
         self.preferences = torch.as_tensor(preferences, dtype=torch.float32)
         self.actor = Actor(obs_dim, act_dim, self.preferences.shape[1], hidden, obs_low, obs_high)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=lr, fused=True)
+        self.actor_opt = Adam(self.actor.parameters(), lr=lr)
 
     def update(self, expert: Batch, policy: Batch | None = None) -> dict[str, float]:
         pred = self.actor.mode(expert.obs, self.preferences[expert.pref])

@@ -35,6 +35,7 @@ import copy
 import torch
 
 from ..nets import Actor, VectorCritic, soft_update
+from ..optim import Adam
 from .buffer import Batch
 
 
@@ -76,8 +77,8 @@ class MOIQ:
         self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high,
                                    absorbing=absorbing)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=actor_lr, fused=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=critic_lr, fused=True)
+        self.actor_opt = Adam(self.actor.parameters(), lr=actor_lr)
+        self.critic_opt = Adam(self.critic.parameters(), lr=critic_lr)
 
     def with_absorbing(self, batch: Batch) -> tuple[Batch, torch.Tensor, torch.Tensor]:
         """``batch`` plus one s_abs → s_abs row per terminal row, with the preference of that row.

@@ -21,6 +21,7 @@ import torch
 from torch import nn
 
 from ..nets import ObsScaler, mlp
+from ..optim import Adam
 
 
 def trajectory_windows(lengths, window: int | None) -> np.ndarray:
@@ -120,7 +121,7 @@ class PreferenceAnnotator:
         self.label_index = self.labelled.preference_index(self.W, "label")
         self.true_index = self._correct_labels()
         self.net = PosteriorNet(demos.obs.shape[1], demos.act.shape[1], len(self.W), hidden, obs_low, obs_high)
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=lr, fused=True)
+        self.opt = Adam(self.net.parameters(), lr=lr)
         self.agent_episodes: list[dict] = []  # {"obs", "act", "pref"} of the agent's recent episodes
         self.predicted = self.predict()
 

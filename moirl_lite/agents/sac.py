@@ -14,6 +14,7 @@ import copy
 import torch
 
 from ..nets import Actor, VectorCritic, soft_update
+from ..optim import Adam
 from .buffer import Batch
 
 
@@ -32,9 +33,9 @@ class SAC:
         self.learn_alpha = learn_alpha
         self.target_entropy = -float(act_dim)
         self.gamma, self.tau = gamma, tau
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=lr, fused=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=lr, fused=True)
-        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr, fused=True)
+        self.actor_opt = Adam(self.actor.parameters(), lr=lr)
+        self.critic_opt = Adam(self.critic.parameters(), lr=lr)
+        self.alpha_opt = Adam([self.log_alpha], lr=lr)
 
     @property
     def alpha(self) -> float:

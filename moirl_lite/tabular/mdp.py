@@ -170,6 +170,17 @@ class Trajectory:
         return discounts @ self.rewards
 
 
+def _cdf(p: np.ndarray) -> np.ndarray:
+    """Cumulative distributions along the last axis, normalized as ``Generator.choice`` normalizes them."""
+    cdf = np.cumsum(p, axis=-1)
+    return cdf / cdf[..., -1:]
+
+
+def _draw(cdf: np.ndarray, rng: np.random.Generator) -> int:
+    """``rng.choice(len(p), p=p)`` from p's cdf: the same draw from the same stream, without re-checking p."""
+    return int(cdf.searchsorted(rng.random(), side="right"))
+
+
 def rollout(
     mdp: TabularMOMDP, pi, horizon: int, rng: np.random.Generator | None = None, start: int | None = None
 ) -> Trajectory:
@@ -179,12 +190,13 @@ def rollout(
     """
     pi = check_policy(mdp, pi)
     rng = rng if rng is not None else np.random.default_rng(0)
-    s = int(rng.choice(mdp.n_states, p=mdp.p0)) if start is None else int(start)
+    pi_cdf, P_cdf = _cdf(pi), _cdf(mdp.P)  # once, not once per step as rng.choice(p=...) would
+    s = _draw(_cdf(mdp.p0), rng) if start is None else int(start)
     states, actions, rewards = [s], [], []
     terminated = bool(mdp.terminal[s])
     while not terminated and len(actions) < horizon:
-        a = int(rng.choice(mdp.n_actions, p=pi[s])) if pi[s].max() < 1.0 else int(pi[s].argmax())
-        s_next = int(rng.choice(mdp.n_states, p=mdp.P[s, a])) if mdp.P[s, a].max() < 1.0 else int(mdp.P[s, a].argmax())
+        a = _draw(pi_cdf[s], rng) if pi[s].max() < 1.0 else int(pi[s].argmax())
+        s_next = _draw(P_cdf[s, a], rng) if mdp.P[s, a].max() < 1.0 else int(mdp.P[s, a].argmax())
         actions.append(a)
         rewards.append(mdp.R[s, a])
         states.append(s_next)
