@@ -70,6 +70,11 @@ class Actor(nn.Module):
         log_jacobian = (2 * (math.log(2) - u - nn.functional.softplus(-2 * u))).sum(-1)
         return a, log_gauss - log_jacobian
 
+    def act(self, obs: torch.Tensor, pref: torch.Tensor) -> torch.Tensor:
+        """The action of :meth:`sample` from the same draw, without its log-probability (acting in training)."""
+        mean, log_std = self._dist(obs, pref)
+        return torch.tanh(mean + log_std.exp() * torch.randn_like(mean))
+
     def mode(self, obs: torch.Tensor, pref: torch.Tensor) -> torch.Tensor:
         """The deterministic action tanh(mean), used for evaluation and behaviour cloning."""
         return torch.tanh(self._dist(obs, pref)[0])

@@ -116,7 +116,7 @@ def sample_balanced(source: Batch, batch_size: int, n_prefs: int, generator: tor
         k = batch_size // n_prefs + (1 if j < batch_size % n_prefs else 0)
         idx.append(own[torch.randint(len(own), (k,), generator=generator)])
     idx = torch.cat(idx)
-    return Batch(**{k: getattr(source, k)[idx] for k in Batch.__dataclass_fields__})
+    return Batch(**{k: torch.index_select(getattr(source, k), 0, idx) for k in Batch.__dataclass_fields__})
 
 
 def _check_finite(info: dict, step: int, config: TrainConfig) -> None:
@@ -249,8 +249,8 @@ def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, ela
 
 def _act(agent, obs, preference) -> np.ndarray:
     with torch.inference_mode():  # acting needs no autograd bookkeeping
-        return agent.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None],
-                                  torch.as_tensor(preference, dtype=torch.float32)[None])[0][0].numpy()
+        return agent.actor.act(torch.as_tensor(obs, dtype=torch.float32)[None],
+                               torch.as_tensor(preference, dtype=torch.float32)[None])[0].numpy()
 
 
 def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None, progress: bool = True,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+import numpy as np
 import torch
 
 
@@ -59,7 +60,7 @@ class ReplayBuffer:
         else:  # overwriting an old row: the lists are rebuilt when asked for
             self._rows = None
         for key, value in (("obs", obs), ("act", act), ("reward", reward), ("next_obs", next_obs)):
-            self.data[key][self.pos] = torch.as_tensor(value, dtype=torch.float32)
+            self.data[key][self.pos].copy_(torch.from_numpy(np.asarray(value)))  # a copy that casts, no new tensor
         self.data["done"][self.pos] = float(done)
         self.data["pref"][self.pos] = int(pref)
         self.pos = (self.pos + 1) % self.capacity
@@ -69,7 +70,7 @@ class ReplayBuffer:
         if self.size == 0:
             raise ValueError("Cannot sample from an empty replay buffer.")
         idx = torch.randint(self.size, (batch_size,), generator=generator)
-        return Batch(**{k: v[idx] for k, v in self.data.items()})
+        return Batch(**{k: torch.index_select(v, 0, idx) for k, v in self.data.items()})  # half of v[idx]'s cost
 
     def _append_row(self, pref: int, row: int) -> None:
         if pref not in self._rows:
