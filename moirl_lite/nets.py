@@ -7,6 +7,7 @@ Both take ω as an extra input, which is how one network serves every preference
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -106,10 +107,26 @@ class VectorCritic(nn.Module):
         return self.absorbing(pref)
 
 
-def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
-    """Polyak averaging θ_target ← (1 − τ) θ_target + τ θ, in one multi-tensor call (as torch's own EMA does)."""
+def soft_update(target, source, tau: float) -> None:
+    """Polyak averaging θ_target ← (1 − τ) θ_target + τ θ, in one multi-tensor call (as torch's own EMA does).
+
+    ``target`` and ``source`` are modules or their parameter lists (an agent keeps the lists: listing a
+    module's parameters walks its submodules, every update)."""
+    params = lambda m: list(m.parameters()) if isinstance(m, nn.Module) else m
     with torch.no_grad():
-        torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
+        torch._foreach_lerp_(params(target), params(source), tau)
+
+
+@contextlib.contextmanager
+def frozen(params: list[torch.Tensor]):
+    """No parameter gradients for ``params`` inside the block (the actor step through a critic, Eq. 9)."""
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
 
 
 def save_actor(actor: Actor, path, meta: dict) -> None:

@@ -34,7 +34,7 @@ import copy
 
 import torch
 
-from ..nets import Actor, VectorCritic, soft_update
+from ..nets import Actor, VectorCritic, frozen, soft_update
 from ..optim import Adam
 from .buffer import Batch
 
@@ -77,6 +77,7 @@ class MOIQ:
         self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high,
                                    absorbing=absorbing)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self._critic_params, self._target_params = list(self.critic.parameters()), list(self.critic_target.parameters())
         self.actor_opt = Adam(self.actor.parameters(), lr=actor_lr)
         self.critic_opt = Adam(self.critic.parameters(), lr=critic_lr)
 
@@ -175,14 +176,13 @@ class MOIQ:
         self.critic_opt.zero_grad()
         loss.backward()
         self.critic_opt.step()
-        self.critic.requires_grad_(False)  # Eq. 9 moves π only; skip the critic's parameter gradients
-        actor_loss = self.actor_loss(Batch.cat(expert, policy))
-        self.critic.requires_grad_(True)
+        with frozen(self._critic_params):  # Eq. 9 moves π only; skip the critic's parameter gradients
+            actor_loss = self.actor_loss(Batch.cat(expert, policy))
         self.actor_opt.zero_grad()
         actor_loss.backward()
         self.actor_opt.step()
         if self.use_target:
-            soft_update(self.critic_target, self.critic, self.tau)
+            soft_update(self._target_params, self._critic_params, self.tau)
         info["actor_loss"] = actor_loss.item()
         return info
 

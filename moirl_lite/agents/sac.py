@@ -13,7 +13,7 @@ import copy
 
 import torch
 
-from ..nets import Actor, VectorCritic, soft_update
+from ..nets import Actor, VectorCritic, frozen, soft_update
 from ..optim import Adam
 from .buffer import Batch
 
@@ -29,6 +29,7 @@ class SAC:
         self.actor = Actor(obs_dim, act_dim, d, hidden, obs_low, obs_high)
         self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=2, obs_low=obs_low, obs_high=obs_high)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self._critic_params, self._target_params = list(self.critic.parameters()), list(self.critic_target.parameters())
         self.log_alpha = torch.tensor(float(alpha)).log().requires_grad_(learn_alpha)
         self.learn_alpha = learn_alpha
         self.target_entropy = -float(act_dim)
@@ -56,9 +57,8 @@ class SAC:
         self.critic_opt.step()
 
         a, logp = self.actor.sample(batch.obs, w)
-        self.critic.requires_grad_(False)  # the actor step moves π only
-        q = (self.critic(batch.obs, a, w) * w).sum(-1).min(0).values
-        self.critic.requires_grad_(True)
+        with frozen(self._critic_params):  # the actor step moves π only
+            q = (self.critic(batch.obs, a, w) * w).sum(-1).min(0).values
         actor_loss = (alpha * logp - q).mean()
         self.actor_opt.zero_grad()
         actor_loss.backward()
@@ -69,7 +69,7 @@ class SAC:
             self.alpha_opt.zero_grad()
             alpha_loss.backward()
             self.alpha_opt.step()
-        soft_update(self.critic_target, self.critic, self.tau)
+        soft_update(self._target_params, self._critic_params, self.tau)
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "alpha": self.alpha}
 
     def state_dict(self) -> dict:
