@@ -107,14 +107,12 @@ class VectorCritic(nn.Module):
         return self.absorbing(pref)
 
 
-def soft_update(target, source, tau: float) -> None:
+def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
     """Polyak averaging θ_target ← (1 − τ) θ_target + τ θ, in one multi-tensor call (as torch's own EMA does).
 
-    ``target`` and ``source`` are modules or their parameter lists (an agent keeps the lists: listing a
-    module's parameters walks its submodules, every update)."""
-    params = lambda m: list(m.parameters()) if isinstance(m, nn.Module) else m
+    Takes parameter lists, which an agent keeps: listing a module's parameters walks its submodules."""
     with torch.no_grad():
-        torch._foreach_lerp_(params(target), params(source), tau)
+        torch._foreach_lerp_(target, source, tau)
 
 
 @contextlib.contextmanager

@@ -250,7 +250,6 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None 
     from .metrics import iqm, iqm_interval
 
     reps = budget(2000, 200) if reps is None else reps
-
     rows = ["| task | algorithm | runs × preferences | IQM | 95 % bootstrap interval | mean |",
             "|---|---|---|---|---|---|"]
     for task, learners in table5.items():

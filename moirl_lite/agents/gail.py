@@ -295,8 +295,9 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     [0.1, 0.9] (60 k steps) and with scripted experts that end in 1 and 3 steps (0.7 and 8.2; 24 k steps,
     ``time_limit=10``): both codes' deterministic policies end on the 0.7 treasure. With Q's learning rate
     at the paper's 0.01 and PPO's initial σ lowered by hand to e^−1.5, Q tells the codes apart (cross-entropy
-    0.01), yet they differ only inside that one mode: the information term is maximized without covering the second expert. A posterior
-    on states alone, Q(c | s), which only states the codes visit can satisfy, did not separate them either."""
+    0.01), yet they differ only inside that one mode: the information term is maximized without covering the
+    second expert. A posterior on states alone, Q(c | s), which only states the codes visit can satisfy, did
+    not separate them either."""
     limit = config.time_limit if config.absorbing else None
     pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
     e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
