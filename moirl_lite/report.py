@@ -60,7 +60,7 @@ def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -
     if files is None:
         return None
     seeds = min(len(f) for f in files)
-    keys = ("normalized_return", "vector_return", "length")
+    keys = ("normalized_return", "vector_return", "length", "expert_score")
 
     def merged(s: int, block: str) -> dict:
         return {k: [files[j][s]["results"][block][k][0] for j in range(n_prefs)]
@@ -88,6 +88,13 @@ def best_within(folder: str, learner: str, n_prefs: int, max_step: int, root=Non
 
     seeds = min(len(f) for f in files)
     return np.array([[best(files[j][s]) for j in range(n_prefs)] for s in range(seeds)])
+
+
+def imitates(runs: list[dict], expert_scores, which: str = "test") -> list[bool]:
+    """For each run, whether it was scored against these expert scores (the 1 of normalized return): whether it
+    imitated today's demonstrations. A task whose experts were retrained keeps its earlier runs, each normalized
+    by the experts it imitated, until they are rerun; Chapter 6 says which rows those are."""
+    return [np.allclose(r["results"][which]["expert_score"], expert_scores, rtol=1e-6) for r in runs]
 
 
 def normalized(runs: list[dict] | None, which: str = "test") -> np.ndarray | None:

@@ -9,9 +9,9 @@ from moirl_lite.provenance import write_results
 PREFS = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
 
 
-def fake_run(root, name, normalized, length=1000):
+def fake_run(root, name, normalized, length=1000, expert=1.0):
     test = {"normalized_return": normalized, "vector_return": [[1.0, 2.0]] * len(normalized),
-            "length": [length] * len(normalized)}
+            "length": [length] * len(normalized), "expert_score": [expert] * len(normalized)}
     write_results(root / "results/mujoco/walker" / f"{name}.json", {"test": test}, {"command": [], "config": {}})
 
 
@@ -40,6 +40,15 @@ def test_iq_files_merge_into_one_run_per_seed(root):
         fake_run(root, f"gail_pref{j}_seed0", [0.2 * j])
     np.testing.assert_allclose(report.normalized(report.single_preference_runs("mujoco/walker", "gail", 3, root)),
                                [[0.0, 0.2, 0.4]])
+
+
+def test_runs_scored_against_retrained_experts_are_told_apart(root):
+    fake_run(root, "moiq_beta5_seed2", [0.9, 0.9, 0.9], expert=2.0)  # imitated a retrained expert
+    moiq = report.read_runs("mujoco/walker/moiq_beta5_seed*.json", root)
+    assert report.imitates(moiq, [1.0, 1.0, 1.0]) == [True, True, False]
+    assert report.imitates(moiq, [1.0, 1.0, 2.0]) == [False, False, False]
+    iq = report.iq_runs("mujoco/walker", 3, root)  # merged per-preference files keep their expert scores
+    assert report.imitates(iq, [1.0, 1.0, 1.0]) == [True, True]
 
 
 def test_table5_puts_ours_beside_the_paper_and_marks_what_has_not_run(root):
