@@ -105,6 +105,8 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--critic-lr", dest="critic_lr", type=float)
     p.add_argument("--lr", type=float)
     p.add_argument("--iq-loss", dest="iq_loss", choices=["value", "v0"])
+    p.add_argument("--consensus-grad", dest="consensus_grad", choices=["all", "own", "others"],
+                   help="which rewards the consensus penalty moves (MOIQ; Chapter 6's ablation)")
     p.add_argument("--absorbing", action=argparse.BooleanOptionalAction, default=None,
                    help="DAC absorbing state after termination (MOIQ/IQ)")
     p.add_argument("--obs-norm", dest="obs_norm", choices=["box", "demos"],

@@ -48,6 +48,7 @@ class TrainConfig:
     reg_alpha: float = 0.5
     iq_loss: str = "value"
     absorbing: bool = False  # DAC's absorbing state after termination (see agents.iq)
+    consensus_grad: str = "all"  # which rewards β's penalty moves: "all", "own" or "others" (agents.iq.consensus_penalty)
     # GAIL with SAC as its generator (agents.gail_sac; SAC's settings above)
     disc_lr: float = 3e-4
     disc_grad_penalty: float = 10.0  # DAC's gradient penalty on the discriminator; 0 turns it off
@@ -89,7 +90,8 @@ _RANGES = {
     "posterior_pretrain": (0, None, True), "eval_every": (1, None, True), "eval_episodes": (1, None, True),
     "checkpoint_every": (1, None, True), "disc_lr": (0, None, False), "disc_grad_penalty": (0, None, True),
 }
-_CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled")}
+_CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled"),
+            "consensus_grad": ("all", "own", "others")}
 
 
 def _kind(f) -> str:

@@ -51,6 +51,18 @@ def test_consensus_penalty_known_values():
     assert float(consensus_penalty(same, torch.tensor([0, 1, 2, 0]))) == pytest.approx(0.0, abs=1e-5)
 
 
+def test_consensus_penalty_moves_only_the_rewards_it_is_told_to():
+    own = torch.tensor([0])
+    for grad, moved in (("all", {0, 1, 2}), ("own", {0}), ("others", {1, 2})):
+        r = torch.tensor([[[0.0, 0.0]], [[3.0, 4.0]], [[0.0, 1.0]]], requires_grad=True)
+        value = consensus_penalty(r, own, grad)
+        assert float(value) == pytest.approx(6.0, abs=1e-5)  # the same penalty whichever way it pulls
+        value.backward()
+        assert {j for j in range(3) if r.grad[j].abs().sum() > 0} == moved
+    with pytest.raises(ValueError, match="grad must be one of"):
+        consensus_penalty(r, own, "mine")
+
+
 def make_moiq(prefs, beta, loss="value", seed=0, **kw):
     torch.manual_seed(seed)
     return MOIQ(2, 2, prefs, beta=beta, hidden=(16, 16), loss=loss, obs_low=[0, 0], obs_high=[11, 11], **kw)

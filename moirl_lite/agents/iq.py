@@ -47,16 +47,31 @@ def inverse_soft_bellman(q: torch.Tensor, v_next: torch.Tensor, done: torch.Tens
     return q - gamma * (1.0 - done)[:, None] * v_next
 
 
-def consensus_penalty(rewards: torch.Tensor, own: torch.Tensor) -> torch.Tensor:
+def consensus_penalty(rewards: torch.Tensor, own: torch.Tensor, grad: str = "all") -> torch.Tensor:
     """Mean over rows of Σ_j ‖r_own − r_j‖₂ (the β term of Eq. 6/8).
 
     ``rewards`` is shaped (n, B, d): every training preference's vector reward on the same rows;
-    ``own`` (B,) is each row's preference index. Taught in Chapter 4 (exercise 4.2).
+    ``own`` (B,) is each row's preference index. ``grad`` says which rewards the penalty moves:
+    ``"all"`` both sides; ``"own"`` only the row's own r_own, the others held fixed, as in the
+    paper's per-agent objective of Eq. 6 (agent i moves r_i towards the other agents' rewards);
+    ``"others"`` only the other preferences' r_j, which then follow the reward that the row's own
+    preference infers from its own data. The value is the same for all three. Taught in Chapter 4
+    (exercise 4.2); the choice is Chapter 6's ablation.
     """
+    if grad not in CONSENSUS_GRAD:
+        raise ValueError(f"grad must be one of {CONSENSUS_GRAD}, got {grad!r}.")
     _n, B, _ = rewards.shape
     r_own = rewards[own, torch.arange(B)]  # (B, d)
+    if grad == "own":
+        rewards = rewards.detach()
+    elif grad == "others":
+        r_own = r_own.detach()
     diff = r_own[None] - rewards  # (n, B, d)
     return torch.sqrt((diff**2).sum(-1) + 1e-12).sum(0).mean()
+
+
+#: Which rewards the consensus penalty moves (:func:`consensus_penalty`).
+CONSENSUS_GRAD = ("all", "own", "others")
 
 
 class MOIQ:
@@ -65,14 +80,17 @@ class MOIQ:
     def __init__(self, obs_dim: int, act_dim: int, preferences, beta: float = 5.0, hidden=(256, 256),
                  critic_lr: float = 3e-4, actor_lr: float = 3e-5, gamma: float = 0.99, tau: float = 0.005,
                  alpha: float = 0.01, reg_alpha: float = 0.5, loss: str = "value", use_target: bool = True,
-                 absorbing: bool = False, obs_low=None, obs_high=None):
+                 absorbing: bool = False, consensus_grad: str = "all", obs_low=None, obs_high=None):
         if loss not in ("value", "v0"):
             raise ValueError(f"loss must be 'value' or 'v0', got {loss!r}.")
+        if consensus_grad not in CONSENSUS_GRAD:
+            raise ValueError(f"consensus_grad must be one of {CONSENSUS_GRAD}, got {consensus_grad!r}.")
         self.preferences = torch.as_tensor(preferences, dtype=torch.float32)
         _n, d = self.preferences.shape
         self.beta, self.gamma, self.tau, self.alpha = float(beta), gamma, tau, alpha
         self.chi2 = 1.0 / (4.0 * reg_alpha)
         self.loss, self.use_target, self.absorbing = loss, use_target, absorbing
+        self.consensus_grad = consensus_grad
         self.actor = Actor(obs_dim, act_dim, d, hidden, obs_low, obs_high)
         self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high,
                                    absorbing=absorbing)
@@ -155,8 +173,8 @@ class MOIQ:
         else:  # "v0": (1 − γ) E[V(s0)], expert states standing in for initial states
             value_term = (1 - self.gamma) * (w * v).sum(-1)[is_expert].mean()
         chi2_term = self.chi2 * (scalar_r**2).mean()
-        consensus = consensus_penalty(rewards, batch.pref) if self.beta > 0 and len(self.preferences) > 1 \
-            else torch.zeros(())
+        several = self.beta > 0 and len(self.preferences) > 1
+        consensus = consensus_penalty(rewards, batch.pref, self.consensus_grad) if several else torch.zeros(())
         loss = -expert_term + value_term + chi2_term + self.beta * consensus
         parts = {"critic_loss": loss, "expert_reward": expert_term, "value_term": value_term, "chi2": chi2_term,
                  "consensus": consensus, "policy_reward": scalar_r[~is_expert].mean() if (~is_expert).any() else 0.0}
