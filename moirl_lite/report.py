@@ -273,19 +273,29 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None 
 
 def loss_table(runs: dict[str, dict | None], first: int = 5_000) -> str:
     """What a run's critic did (Chapter 6's diagnosis): per row, the IQ objective's value term at step ``first``
-    and at the last logged update, and the actor and critic losses there (actor loss ≈ −Q, so it tracks the
-    scale of the values). ``runs`` maps a row name to one results file with a ``losses`` log (None: not run)."""
-    rows = ["| run | value term, first → last | actor loss, last | critic loss, last |", "|---|---|---|---|"]
+    and at the last logged update, and there the actor and critic losses (actor loss ≈ −Q, so it tracks the
+    scale of the values), the χ² term c·E_μ[(ωᵀr)²] (the scale of the inferred rewards) and the consensus
+    penalty Σ_j ‖r_own − r_j‖₂ before its β (how far the preferences' rewards are from agreeing).
+    ``runs`` maps a row name to one results file with a ``losses`` log (None: not run)."""
+    rows = ["| run | value term, first → last | actor loss, last | critic loss, last | χ², last | consensus, last |",
+            "|---|---|---|---|---|---|"]
     for name, run in runs.items():
         if run is None:
-            rows.append(f"| {name} | not run | – | – |")
+            rows.append(f"| {name} | not run | – | – | – | – |")
             continue
         log = run["results"]["losses"]
         start = min(log, key=lambda entry: abs(entry[0] - first))[1]
         end = log[-1][1]
         rows.append(f"| {name} | {start['value_term']:.2f} → {end['value_term']:.2f} | {end['actor_loss']:.0f} | "
-                    f"{end['critic_loss']:.0f} |")
+                    f"{end['critic_loss']:.0f} | {end['chi2']:.1f} | {end['consensus']:.1f} |")
     return "\n".join(rows)
+
+
+def loss_curve(run: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """Steps and one term of a run's loss log (``"consensus"``, ``"chi2"``, ``"actor_loss"``, ...), every
+    logged update (Chapter 6: what the critic did over a run)."""
+    log = run["results"]["losses"]
+    return np.array([step for step, _ in log]), np.array([entry[key] for _, entry in log], dtype=float)
 
 
 def ablation_table(task: str, prefs, runs: dict[str, list[dict] | None]) -> str:

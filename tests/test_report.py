@@ -146,12 +146,16 @@ def test_iqm_rows_skip_what_has_not_run_and_give_one_run_no_interval():
 
 
 def test_loss_table_reads_the_first_and_last_logged_updates():
-    log = [[5000, {"value_term": 0.25, "actor_loss": -20.0, "critic_loss": 1.5}],
-           [10000, {"value_term": 1.0, "actor_loss": -50.0, "critic_loss": 3.0}],
-           [20000, {"value_term": 4.5, "actor_loss": -390.4, "critic_loss": 69.3}]]
-    lines = report.loss_table({"v0": {"results": {"losses": log}}, "value": None}).splitlines()
-    assert lines[2] == "| v0 | 0.25 → 4.50 | -390 | 69 |"
-    assert lines[3] == "| value | not run | – | – |"
+    parts = lambda v, a, c, x, k: {"value_term": v, "actor_loss": a, "critic_loss": c, "chi2": x, "consensus": k}
+    log = [[5000, parts(0.25, -20.0, 1.5, 0.5, 1.0)], [10000, parts(1.0, -50.0, 3.0, 1.0, 2.0)],
+           [20000, parts(4.5, -390.4, 69.3, 40.06, 12.34)]]
+    run = {"results": {"losses": log}}
+    lines = report.loss_table({"v0": run, "value": None}).splitlines()
+    assert lines[2] == "| v0 | 0.25 → 4.50 | -390 | 69 | 40.1 | 12.3 |"
+    assert lines[3] == "| value | not run | – | – | – | – |"
+    steps, consensus = report.loss_curve(run, "consensus")
+    np.testing.assert_allclose(steps, [5000, 10000, 20000])
+    np.testing.assert_allclose(consensus, [1.0, 2.0, 12.34])
 
 
 def test_best_within_reads_the_learning_curve_up_to_a_budget(tmp_path):
