@@ -14,6 +14,7 @@ from moirl_lite.agents.gail import (
     expert_pairs,
     ppo_policy,
     train_gail,
+    train_infogail,
 )
 from moirl_lite.config import project_root
 from moirl_lite.demos import Demonstrations, collect_demonstrations, concatenate
@@ -21,6 +22,7 @@ from moirl_lite.envs import PreferenceEnv, make_env
 from moirl_lite.envs.continuous_dst import ENV_ID
 from moirl_lite.evaluate import evaluate, normalized_scores
 from moirl_lite.experiment import expert_scores, random_scores
+from moirl_lite.metrics import nmi
 
 DEMOS = project_root() / "data/dst/demos.npz"
 
@@ -100,6 +102,30 @@ def test_gail_follows_an_expert_whose_sideways_action_never_varies():
     ppo, _ = train_gail(two_ways.ENV_ID, two_ways.PREFS[0], demos, config)
     rolls = evaluate(ppo_policy(ppo), two_ways.ENV_ID, [two_ways.PREFS[0]], episodes=3)[0]
     assert rolls.vector_returns[:, 0].mean() > 0.5, rolls.vector_returns[:, 0]
+
+
+def test_infogail_gives_each_of_two_well_separated_experts_its_own_code():
+    """Correctness before comparison (issue 26): on tests/two_ways.py, two noisy experts that leave the start in
+    opposite directions, InfoGAIL's two codes go one each way (NMI of code against direction >= 0.9), seed 0,
+    16 k steps. With the discriminator's "logit" reward this held on 4 of 4 seeds; with the "positive" one,
+    on 1 of 4 (both codes went one way, apart only by speed)."""
+    two_ways.register()
+    noise = np.random.default_rng(0)
+
+    def expert(obs, w):
+        forward = (1.0 if w[0] > 0.5 else -1.0) * 0.8 + noise.normal(0, 0.2)
+        return np.clip([forward, noise.normal(0, 0.3)], -1, 1).astype(np.float32)
+
+    demos = concatenate(*[collect_demonstrations(expert, two_ways.ENV_ID, w, episodes=5, seed=i)
+                          for i, w in enumerate(two_ways.PREFS)])
+    config = GAILConfig(steps=16_000, rollout=1000, absorbing=False, time_limit=20, seed=0, reward="logit")
+    ppo, _, _ = train_infogail(two_ways.ENV_ID, two_ways.PREFS, demos, config, info_weight=1.0)
+    codes, sides = [], []
+    for c in range(2):
+        dx = evaluate(ppo_policy(ppo, c, 2), two_ways.ENV_ID, [two_ways.PREFS[0]], episodes=5)[0].vector_returns[:, 0]
+        codes += [c] * len(dx)
+        sides += list((dx > 0).astype(int))
+    assert nmi(codes, sides) >= 0.9, (codes, sides)
 
 
 def test_train_gail_on_the_command_line_writes_results_resumes_and_is_recognised_as_done(tmp_path):

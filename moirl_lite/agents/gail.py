@@ -296,15 +296,17 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     cross-entropy on the policy's own pairs, whose codes are known; absorbed steps, alike under every code,
     are left out of both. Returns PPO, the discriminator and Q.
 
-    Status: not yet a baseline. It fails the check that must pass before any comparison (issue 26: NMI ≥ 0.9
-    on a case built to be easy). On ``tests/two_ways.py``, two experts that leave the start in opposite
-    directions with noisy actions, 16 k steps: 3 of 4 runs (seeds 0 and 1, rollouts of 1 000 and 1 024 steps,
-    one with an entropy bonus of 0.01) put both codes on one expert, code 0 slower than code 1 (NMI 0); one
-    separated them (NMI 1.0). Q(c | s, a) tells the codes apart by their speed, so the information term is
-    maximized without covering the second expert: the collapse of the paper's Figure 1c. On continuous DST
-    with [0.5, 0.5] and [0.1, 0.9], and with scripted experts that end in 1 and 3 steps, both codes ended on
-    the 0.7 treasure (measured before :data:`MIN_STD`). Q's learning rate is the paper's 0.01; a posterior
-    on states alone, Q(c | s), did not separate DST's experts either."""
+    Use ``config.reward="logit"``, log D − log(1 − D). Li et al. train a Wasserstein critic, whose output is a
+    signed reward; the logit is the signed reward of our cross-entropy discriminator. The always-positive
+    −log(1 − D) rewards a pair the policy already over-produces, so once both codes go one way nothing pushes
+    either code to the other expert. Measured on ``tests/two_ways.py`` (two noisy experts that leave the start
+    in opposite directions, 16 k steps): with "positive", 3 of 4 runs (seeds 0 and 1, rollouts of 1 000 and
+    1 024, one with an entropy bonus of 0.01) put both codes on one expert, apart only by speed (NMI 0), the
+    collapse of the paper's Figure 1c; with "logit" and rollouts of 1 000, 4 of 4 runs (seeds 0 to 3) gave each
+    expert its own code (NMI 1.0; seed 0 is a test). At 8 k steps seed 1 had not yet separated. Not yet behind
+    ``train --algo`` and not yet run on continuous DST or the robots; before :data:`MIN_STD`, with "positive",
+    both DST codes ended on the 0.7 treasure. Q's learning rate is the paper's 0.01.
+    """
     limit = config.time_limit if config.absorbing else None
     pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
     e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
