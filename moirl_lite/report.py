@@ -7,6 +7,8 @@ Used by Chapter 4 (DST's Table 5 row), Chapter 5 (the annotation regimes) and Ch
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .experiment import mean_std, read_runs
@@ -44,9 +46,16 @@ def iq_runs(folder: str, n_prefs: int, root=None) -> list[dict] | None:
 
 
 def _preference_files(folder: str, learner: str, n_prefs: int, root=None) -> list[list[dict]] | None:
-    """``<learner>_pref<j>_seed*.json`` under ``results/<folder>/`` for each preference j; None if one is missing."""
+    """``<learner>_pref<j>_seed<s>.json`` under ``results/<folder>/`` for each preference j, aligned by seed:
+    ``files[j][k]`` is preference j's file of the k-th seed that every preference has. None if a preference
+    has no file."""
     files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
-    return None if any(f is None for f in files) else files
+    if any(f is None for f in files):
+        return None
+    seed = lambda run: int(re.search(r"_seed(\d+)\.json$", run["path"]).group(1))
+    by_seed = [{seed(r): r for r in f} for f in files]
+    common = sorted(set.intersection(*(set(d) for d in by_seed)))
+    return [[d[s] for s in common] for d in by_seed]
 
 
 def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -> list[dict] | None:

@@ -42,6 +42,12 @@ def test_iq_files_merge_into_one_run_per_seed(root):
                                [[0.0, 0.2, 0.4]])
 
 
+def test_per_preference_files_merge_by_seed_not_by_order(root):
+    (root / "results/mujoco/walker/iq_pref2_seed0.json").unlink()  # seed 0 of one preference is being rerun
+    runs = report.iq_runs("mujoco/walker", 3, root)
+    np.testing.assert_allclose(report.normalized(runs), [[0.6, 0.7, 0.8]])  # seed 1 alone, not seed 0 with 1
+
+
 def test_runs_scored_against_retrained_experts_are_told_apart(root):
     fake_run(root, "moiq_beta5_seed2", [0.9, 0.9, 0.9], expert=2.0)  # imitated a retrained expert
     moiq = report.read_runs("mujoco/walker/moiq_beta5_seed*.json", root)
