@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .files import check_folder, check_input, check_output
-from .train_config import SINGLE_PREFERENCE, TrainConfig, config_from_dict
+from .train_config import CONSENSUS_GRAD, SINGLE_PREFERENCE, TrainConfig, config_from_dict
 
 if TYPE_CHECKING:
     from .agents.gail import GAILConfig
@@ -105,7 +105,7 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--critic-lr", dest="critic_lr", type=float)
     p.add_argument("--lr", type=float)
     p.add_argument("--iq-loss", dest="iq_loss", choices=["value", "v0"])
-    p.add_argument("--consensus-grad", dest="consensus_grad", choices=["all", "own", "others"],
+    p.add_argument("--consensus-grad", dest="consensus_grad", choices=CONSENSUS_GRAD,
                    help="which rewards the consensus penalty moves (MOIQ; Chapter 6's ablation)")
     p.add_argument("--absorbing", action=argparse.BooleanOptionalAction, default=None,
                    help="DAC absorbing state after termination (MOIQ/IQ)")

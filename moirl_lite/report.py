@@ -68,7 +68,7 @@ def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -
     files = _preference_files(folder, learner, n_prefs, root)
     if files is None:
         return None
-    seeds = min(len(f) for f in files)
+    seeds = len(files[0])  # aligned: every preference has these seeds
     keys = ("normalized_return", "vector_return", "length", "expert_score")
 
     def merged(s: int, block: str) -> dict:
@@ -95,7 +95,7 @@ def best_within(folder: str, learner: str, n_prefs: int, max_step: int, root=Non
             raise ValueError(f"no evaluation at or before step {max_step} in {folder}/{learner}_pref*.")
         return float(values[steps <= max_step, 0].max())
 
-    seeds = min(len(f) for f in files)
+    seeds = len(files[0])  # aligned: every preference has these seeds
     return np.array([[best(files[j][s]) for j in range(n_prefs)] for s in range(seeds)])
 
 

@@ -19,6 +19,7 @@ class TrainingDiverged(RuntimeError):
 
 ALGOS = ("sac", "moiq", "moiq_pa", "iq", "bc", "gail_sac")
 SINGLE_PREFERENCE = ("iq", "gail_sac")  # one learner per preference, on that preference's demonstrations
+CONSENSUS_GRAD = ("all", "own", "others")  # which rewards the consensus penalty moves (agents.iq.consensus_penalty)
 
 
 @dataclass
@@ -91,7 +92,7 @@ _RANGES = {
     "checkpoint_every": (1, None, True), "disc_lr": (0, None, False), "disc_grad_penalty": (0, None, True),
 }
 _CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled"),
-            "consensus_grad": ("all", "own", "others")}
+            "consensus_grad": CONSENSUS_GRAD}
 
 
 def _kind(f) -> str:

@@ -36,6 +36,7 @@ import torch
 
 from ..nets import Actor, VectorCritic, frozen, soft_update
 from ..optim import Adam
+from ..train_config import CONSENSUS_GRAD
 from .buffer import Batch
 
 
@@ -68,10 +69,6 @@ def consensus_penalty(rewards: torch.Tensor, own: torch.Tensor, grad: str = "all
         r_own = r_own.detach()
     diff = r_own[None] - rewards  # (n, B, d)
     return torch.sqrt((diff**2).sum(-1) + 1e-12).sum(0).mean()
-
-
-#: Which rewards the consensus penalty moves (:func:`consensus_penalty`).
-CONSENSUS_GRAD = ("all", "own", "others")
 
 
 class MOIQ:
