@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .files import check_folder, check_input, check_output
-from .train_config import CONSENSUS_GRAD, SINGLE_PREFERENCE, TrainConfig, config_from_dict
+from .train_config import CONSENSUS_GRAD, REGULARIZERS, SINGLE_PREFERENCE, TrainConfig, config_from_dict
 
 if TYPE_CHECKING:
     from .agents.gail import GAILConfig
@@ -107,6 +107,8 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iq-loss", dest="iq_loss", choices=["value", "v0"])
     p.add_argument("--consensus-grad", dest="consensus_grad", choices=CONSENSUS_GRAD,
                    help="which rewards the consensus penalty moves (MOIQ; Chapter 6's ablation)")
+    p.add_argument("--regularizer", choices=REGULARIZERS,
+                   help="χ² on the scalarized reward ωᵀr ('weighted') or on every reward component ('vector'); A.7")
     p.add_argument("--absorbing", action=argparse.BooleanOptionalAction, default=None,
                    help="DAC absorbing state after termination (MOIQ/IQ)")
     p.add_argument("--obs-norm", dest="obs_norm", choices=["box", "demos"],

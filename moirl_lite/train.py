@@ -84,7 +84,8 @@ def build_agent(config: TrainConfig, obs_space, act_space, demos: Demonstrations
         return MOIQ(*dims, beta=config.beta if config.algo in ("moiq", "moiq_pa") else 0.0, critic_lr=config.critic_lr,
                     actor_lr=config.actor_lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
                     reg_alpha=config.reg_alpha, loss=config.iq_loss,
-                    absorbing=config.absorbing, consensus_grad=config.consensus_grad, **kw)
+                    absorbing=config.absorbing, consensus_grad=config.consensus_grad,
+                    regularizer=config.regularizer, **kw)
     if config.algo == "gail_sac":
         pairs = np.hstack([demos.obs, demos.act])
         return GAILSAC(*dims, pairs.mean(0), pairs.std(0), lr=config.lr, gamma=config.gamma, tau=config.tau,

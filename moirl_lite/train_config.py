@@ -20,6 +20,7 @@ class TrainingDiverged(RuntimeError):
 ALGOS = ("sac", "moiq", "moiq_pa", "iq", "bc", "gail_sac")
 SINGLE_PREFERENCE = ("iq", "gail_sac")  # one learner per preference, on that preference's demonstrations
 CONSENSUS_GRAD = ("all", "own", "others")  # which rewards the consensus penalty moves (agents.iq.consensus_penalty)
+REGULARIZERS = ("weighted", "vector")  # what MOIQ's χ² regularizer ψ penalizes (agents.iq.chi2_regularizer; paper A.7)
 
 
 @dataclass
@@ -50,6 +51,7 @@ class TrainConfig:
     iq_loss: str = "value"
     absorbing: bool = False  # DAC's absorbing state after termination (see agents.iq)
     consensus_grad: str = "all"  # which rewards β's penalty moves: "all", "own" or "others" (agents.iq.consensus_penalty)
+    regularizer: str = "weighted"  # ψ on ωᵀr ("weighted") or on every component of r ("vector"); paper A.7
     # GAIL with SAC as its generator (agents.gail_sac; SAC's settings above)
     disc_lr: float = 3e-4
     disc_grad_penalty: float = 10.0  # DAC's gradient penalty on the discriminator; 0 turns it off
@@ -92,7 +94,7 @@ _RANGES = {
     "checkpoint_every": (1, None, True), "disc_lr": (0, None, False), "disc_grad_penalty": (0, None, True),
 }
 _CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled"),
-            "consensus_grad": CONSENSUS_GRAD}
+            "consensus_grad": CONSENSUS_GRAD, "regularizer": REGULARIZERS}
 
 
 def _kind(f) -> str:

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from moirl_lite import annotation
-from moirl_lite.agents import MOIQ, Batch, ReplayBuffer, consensus_penalty, inverse_soft_bellman
+from moirl_lite.agents import MOIQ, Batch, ReplayBuffer, chi2_regularizer, consensus_penalty, inverse_soft_bellman
 from moirl_lite.agents.buffer import preference_rows
 from moirl_lite.demos import collect_demonstrations, concatenate
 from moirl_lite.envs.continuous_dst import ENV_ID
@@ -61,6 +61,34 @@ def test_consensus_penalty_moves_only_the_rewards_it_is_told_to():
         assert {j for j in range(3) if r.grad[j].abs().sum() > 0} == moved
     with pytest.raises(ValueError, match="grad must be one of"):
         consensus_penalty(r, own, "mine")
+
+
+def test_chi2_regularizer_known_values_and_what_it_leaves_free():
+    r = torch.tensor([[3.0, 4.0], [1.0, -1.0]], requires_grad=True)
+    w = torch.tensor([[0.5, 0.5], [0.5, 0.5]])
+    assert float(chi2_regularizer(r, w)) == pytest.approx((3.5**2 + 0.0) / 2)
+    assert float(chi2_regularizer(r, w, "vector")) == pytest.approx((25 + 2) / 2)
+    chi2_regularizer(r, w).backward()  # the weighted ψ cannot see r along (1, −1), which ω is orthogonal to
+    assert float(r.grad[1].abs().sum()) == 0.0 and float(r.grad[0] @ torch.tensor([1.0, -1.0])) == 0.0
+    with pytest.raises(ValueError, match="kind must be one of"):
+        chi2_regularizer(r, w, "l1")
+
+
+def test_vector_regularizer_bounds_the_reward_directions_that_omega_does_not_see():
+    """Same start, same data: the weighted ψ leaves the rewards' ω-orthogonal parts to drift, the vector ψ does not."""
+    batch = random_batch(64, seed=5)
+    expert = Batch(*[x[:32] for x in vars(batch).values()])
+    policy = Batch(*[x[32:] for x in vars(batch).values()])
+    free = {}
+    for kind in ("weighted", "vector"):
+        agent = make_moiq(PREFS, beta=0.0, critic_lr=3e-3, regularizer=kind)
+        for _ in range(300):
+            agent.update(expert, policy)
+        r_own = agent.all_rewards(batch).detach()[batch.pref, torch.arange(len(batch))]  # each row's own reward
+        w = agent.preferences[batch.pref]
+        orth = torch.stack([w[:, 1], -w[:, 0]], -1)  # ⟂ ω in two dimensions
+        free[kind] = float(((r_own * orth).sum(-1) ** 2).mean())
+    assert free["vector"] < 0.2 * free["weighted"]
 
 
 def make_moiq(prefs, beta, loss="value", seed=0, **kw):

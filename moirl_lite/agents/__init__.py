@@ -6,7 +6,7 @@ Each agent owns its networks and optimizers and exposes ``update(...)`` returnin
 
 from .bc import BC
 from .buffer import Batch, ReplayBuffer
-from .iq import MOIQ, consensus_penalty, inverse_soft_bellman
+from .iq import MOIQ, chi2_regularizer, consensus_penalty, inverse_soft_bellman
 from .sac import SAC
 
-__all__ = ["BC", "MOIQ", "SAC", "Batch", "ReplayBuffer", "consensus_penalty", "inverse_soft_bellman"]
+__all__ = ["BC", "MOIQ", "SAC", "Batch", "ReplayBuffer", "chi2_regularizer", "consensus_penalty", "inverse_soft_bellman"]

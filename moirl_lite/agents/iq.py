@@ -11,7 +11,8 @@ and minimizes the negative of Eq. 8 (all rows annotated):
     − E_expert[ωᵀr]  +  E_μ[ωᵀ(V(s) − γV̄(s′))]  +  c·E_μ[(ωᵀr)²]  +  β·E_μ[Σ_j ‖r_own − r_j‖₂],
 
 where "own" is the row's preference, c = 1/(4·reg_alpha) is the χ² regularizer ψ applied to the
-scalarized reward ωᵀr (the paper's weighted regularizer, A.7), and μ mixes expert and policy
+scalarized reward ωᵀr (the paper's weighted regularizer, A.7; ``regularizer="vector"`` applies it to
+every component of r instead, c·‖r‖², A.7's choice for most robots), and μ mixes expert and policy
 rows. The actor minimizes Eq. 9, E_μ[α log π(ã|s,ω) − ωᵀQ(s,ã,ω)].
 
 With one preference and β = 0 every term depends on Q only through the scalar ωᵀQ(s,a,ω), so
@@ -36,7 +37,7 @@ import torch
 
 from ..nets import Actor, VectorCritic, frozen, soft_update
 from ..optim import Adam
-from ..train_config import CONSENSUS_GRAD
+from ..train_config import CONSENSUS_GRAD, REGULARIZERS
 from .buffer import Batch
 
 
@@ -71,23 +72,42 @@ def consensus_penalty(rewards: torch.Tensor, own: torch.Tensor, grad: str = "all
     return torch.sqrt((diff**2).sum(-1) + 1e-12).sum(0).mean()
 
 
+def chi2_regularizer(r_own: torch.Tensor, w: torch.Tensor, kind: str = "weighted") -> torch.Tensor:
+    """ψ of Eq. 6/8 without its coefficient: the mean over rows of (ωᵀr)² or of ‖r‖².
+
+    ``r_own`` (B, d) is each row's vector reward under its own preference and ``w`` (B, d) that preference.
+    ``"weighted"`` is A.7's ψ(ωᵀr), which the paper used on DST and Mo-HalfCheetah; it leaves every direction of
+    r that ω does not see free. ``"vector"`` is A.7's "ℓ2-norm between the predicted and expected Q-values",
+    ‖Q(s,a) − γV(s′)‖², which the paper used on the other robots; with one preference and d = 1 both are
+    IQ-Learn's χ². Taught in Chapter 4; the choice is Chapter 6's ablation.
+    """
+    if kind not in REGULARIZERS:
+        raise ValueError(f"kind must be one of {REGULARIZERS}, got {kind!r}.")
+    if kind == "weighted":
+        return ((w * r_own).sum(-1) ** 2).mean()
+    return (r_own**2).sum(-1).mean()
+
+
 class MOIQ:
     """Multi-objective inverse soft-Q learning; with one preference and ``beta=0`` it is IQ-Learn."""
 
     def __init__(self, obs_dim: int, act_dim: int, preferences, beta: float = 5.0, hidden=(256, 256),
                  critic_lr: float = 3e-4, actor_lr: float = 3e-5, gamma: float = 0.99, tau: float = 0.005,
                  alpha: float = 0.01, reg_alpha: float = 0.5, loss: str = "value", use_target: bool = True,
-                 absorbing: bool = False, consensus_grad: str = "all", obs_low=None, obs_high=None):
+                 absorbing: bool = False, consensus_grad: str = "all", regularizer: str = "weighted",
+                 obs_low=None, obs_high=None):
         if loss not in ("value", "v0"):
             raise ValueError(f"loss must be 'value' or 'v0', got {loss!r}.")
         if consensus_grad not in CONSENSUS_GRAD:
             raise ValueError(f"consensus_grad must be one of {CONSENSUS_GRAD}, got {consensus_grad!r}.")
+        if regularizer not in REGULARIZERS:
+            raise ValueError(f"regularizer must be one of {REGULARIZERS}, got {regularizer!r}.")
         self.preferences = torch.as_tensor(preferences, dtype=torch.float32)
         _n, d = self.preferences.shape
         self.beta, self.gamma, self.tau, self.alpha = float(beta), gamma, tau, alpha
         self.chi2 = 1.0 / (4.0 * reg_alpha)
         self.loss, self.use_target, self.absorbing = loss, use_target, absorbing
-        self.consensus_grad = consensus_grad
+        self.consensus_grad, self.regularizer = consensus_grad, regularizer
         self.actor = Actor(obs_dim, act_dim, d, hidden, obs_low, obs_high)
         self.critic = VectorCritic(obs_dim, act_dim, d, d, hidden, heads=1, obs_low=obs_low, obs_high=obs_high,
                                    absorbing=absorbing)
@@ -169,7 +189,7 @@ class MOIQ:
             value_term = (w * (v - bootstrap[batch.pref, rows].detach())).sum(-1).mean()
         else:  # "v0": (1 − γ) E[V(s0)], expert states standing in for initial states
             value_term = (1 - self.gamma) * (w * v).sum(-1)[is_expert].mean()
-        chi2_term = self.chi2 * (scalar_r**2).mean()
+        chi2_term = self.chi2 * chi2_regularizer(r_own, w, self.regularizer)
         several = self.beta > 0 and len(self.preferences) > 1
         consensus = consensus_penalty(rewards, batch.pref, self.consensus_grad) if several else torch.zeros(())
         loss = -expert_term + value_term + chi2_term + self.beta * consensus
