@@ -142,8 +142,12 @@ def _learner_config(args) -> tuple[TrainConfig, list]:
 GAIL_FLAGS = ("steps", "seed", "hidden", "eval_every", "eval_episodes", "checkpoint_every")  # shared with TrainConfig
 
 
+ADVERSARIAL = ("gail", "infogail")  # the learners whose settings are agents.gail.GAILConfig
+
+
 def _gail_config(args) -> tuple[dict, GAILConfig]:
-    """GAIL's ``config`` block (its settings, environment and one preference) and its :class:`GAILConfig`."""
+    """GAIL's or InfoGAIL's ``config`` block (settings, environment, preferences) and its :class:`GAILConfig`.
+    GAIL learns one preference; InfoGAIL one latent code per preference, from all of them at once."""
     from .agents.gail import GAILConfig
 
     try:
@@ -155,32 +159,49 @@ def _gail_config(args) -> tuple[dict, GAILConfig]:
     other = [f.name for f in fields(TrainConfig) if f.name not in GAIL_FLAGS + ("algo", "env_id", "preferences")
              and getattr(args, f.name, None) is not None]
     if other:
-        raise ValueError(f"--algo gail does not take --{other[0].replace('_', '-')}; its settings are "
+        raise ValueError(f"--algo {args.algo} does not take --{other[0].replace('_', '-')}; its settings are "
                          f"{', '.join('--' + f.replace('_', '-') for f in GAIL_FLAGS)} and --config.")
-    unsupported = [flag for flag, given in (("--actor-out", args.actor_out), ("--disentangle", args.disentangle),
+    disentangle = ("--disentangle", args.disentangle if args.algo == "gail" else None)
+    unsupported = [flag for flag, given in (("--actor-out", args.actor_out), disentangle,
                                             ("--keep-paths", args.keep_paths)) if given]
     if unsupported:
-        raise ValueError(f"--algo gail does not take {unsupported[0]} yet (its policy is a PPO model, not an Actor).")
+        raise ValueError(f"--algo {args.algo} does not take {unsupported[0]} yet (its policy is a PPO model, "
+                         "not an Actor).")
     env_id = values.pop("env_id", None) or args.env_id
     values.pop("algo", None)
     values.update({f: getattr(args, f) for f in GAIL_FLAGS if getattr(args, f, None) is not None})
     file_prefs = values.pop("preferences", None)
     prefs = _preferences(args.preferences) if args.preferences else file_prefs
-    if not env_id or not prefs or len(prefs) != 1:
-        raise ValueError("--algo gail learns one preference of one environment: give --env-id and one --preferences.")
+    if not env_id or not prefs:
+        raise ValueError(f"--algo {args.algo} needs an environment and preferences: give --env-id and --preferences.")
+    if args.algo == "gail" and len(prefs) != 1:
+        raise ValueError("--algo gail learns one preference: give one --preferences.")
+    if args.algo == "infogail" and len(prefs) < 2:
+        raise ValueError("--algo infogail learns one latent code per preference: give at least two --preferences.")
     config = GAILConfig.from_dict(values, f"--config {args.config}" if args.config else "the flags")
-    return {**config.to_dict(), "algo": "gail", "env_id": env_id, "preferences": prefs, "regime": args.regime,
+    return {**config.to_dict(), "algo": args.algo, "env_id": env_id, "preferences": prefs, "regime": args.regime,
             "true_preferences": prefs}, config
 
 
 def cmd_train_gail(args) -> dict:
-    from .experiment import learn_gail
+    from .experiment import learn_gail, learn_infogail
 
     block, config = _gail_config(args)
     if args.regime != "as-is":
-        raise ValueError("--algo gail learns from its preference's demonstrations as they are: use --regime as-is.")
+        raise ValueError(f"--algo {args.algo} learns from the demonstrations as they are: use --regime as-is.")
     demos = _load_demos(args.demos, block["env_id"])
-    out = learn_gail(config, block["env_id"], block["preferences"][0], demos, args.run_dir, args.test_episodes)
+    if len(block["preferences"][0]) != demos.reward_dim:
+        raise ValueError(f"--preferences have {len(block['preferences'][0])} objectives; {block['env_id']} has "
+                         f"{demos.reward_dim}.")
+    if args.algo == "infogail":
+        try:  # every demonstration's expert is one of the preferences
+            demos.preference_index(block["preferences"], "preference")
+        except ValueError as err:
+            raise ValueError(f"--demos {args.demos}: {err}") from None
+        out = learn_infogail(config, block["env_id"], block["preferences"], demos, args.run_dir, args.test_episodes,
+                             args.disentangle or 0)
+    else:
+        out = learn_gail(config, block["env_id"], block["preferences"][0], demos, args.run_dir, args.test_episodes)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
     return {"config": block, "results": out}
 
@@ -190,7 +211,7 @@ def planned_train_config(args) -> dict | None:
     test of "already done"); None for the other commands."""
     if args.command == "train-expert":
         return {**_expert_config(args).to_dict(), "keep_best": args.keep_best}
-    if args.command == "train" and args.algo == "gail":
+    if args.command == "train" and args.algo in ADVERSARIAL:
         return _gail_config(args)[0]
     if args.command == "train":
         config, true_prefs = _learner_config(args)
@@ -242,7 +263,7 @@ def cmd_train(args) -> dict:
 
     from . import annotation
 
-    if args.algo == "gail":
+    if args.algo in ADVERSARIAL:
         return cmd_train_gail(args)
 
     config, true_prefs = _learner_config(args)
@@ -366,9 +387,10 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="MOIQ, MOIQ-PA, IQ, BC or GAIL from demonstrations")
     _add_train_flags(p)
-    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc", "gail", "gail_sac"], required=True,
-                   help="gail: one preference, settings of agents.gail.GAILConfig in --config; gail_sac: GAIL "
-                        "with SAC as the generator (agents.gail_sac), one preference")
+    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc", "gail", "infogail", "gail_sac"], required=True,
+                   help="gail: one preference, settings of agents.gail.GAILConfig in --config; infogail: one latent "
+                        "code per preference, unlabelled, the same settings; gail_sac: GAIL with SAC as the "
+                        "generator (agents.gail_sac), one preference")
     p.add_argument("--expert-mix", dest="expert_mix", choices=["halves", "pooled"],
                    help="MOIQ-PA expert batch: Eq. 8's two halves (default) or all demonstrations pooled")
     p.add_argument("--window", type=lambda v: None if v == "full" else int(v),

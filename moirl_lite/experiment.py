@@ -195,29 +195,86 @@ def learn_gail(config, env_id: str, preference, demos: Demonstrations, run_dir=N
     episodes, and the final network. ``run_dir/checkpoint.pt`` is written every ``config.checkpoint_every``
     steps and resumed from when it exists. A resumed run continues from its last checkpoint but is not
     step-for-step the uninterrupted one: Stable-Baselines3 keeps the environments' state outside it."""
+    return _learn_adversarial(config, env_id, [preference], demos, run_dir, test_episodes, codes=False)[0]
+
+
+def learn_infogail(config, env_id: str, preferences, demos: Demonstrations, run_dir=None,
+                   test_episodes: int = 10, disentangle: int = 0) -> dict:
+    """InfoGAIL on every preference's demonstrations, unlabelled (Tables 1 and 6; Figure 1c), by
+    :func:`learn_gail`'s protocol. Each evaluation first matches codes to preferences (:func:`match_codes`), and
+    its score is the matched mean normalized return; ``codes`` in each block says which code played which
+    preference. ``disentangle`` > 0 adds Table 1's NMI/ENT of the best network over that many episodes per
+    code, classified by the network fitted to all demonstrations, under both of Chapter 5's protocols (the
+    Gaussian's mean and samples); NMI does not depend on the matching."""
+    from .agents.gail import infogail_policy
+
+    W = np.asarray(preferences, dtype=float).tolist()
+    out, best, codes = _learn_adversarial(config, env_id, W, demos, run_dir, test_episodes, codes=True)
+    if disentangle:
+        classifier = train_classifier(demos, W, seed=config.seed)
+        out["disentanglement"] = {}
+        for name, deterministic in (("mean action", True), ("sampled", False)):
+            torch.manual_seed(config.seed)
+            found = disentanglement(infogail_policy(best, W, codes, deterministic), classifier, env_id, W,
+                                    disentangle)
+            out["disentanglement"][name] = {**found, "episodes": disentangle}
+    return out
+
+
+def match_codes(ppo, env_id: str, preferences, random, expert, episodes: int, seed: int = 10_000) -> list[int]:
+    """The latent code each preference is played with: of all one-to-one assignments of InfoGAIL's codes to
+    ``preferences``, the one with the highest mean normalized return, each code's episodes scalarized by the
+    preference it is given. The paper leaves InfoGAIL out of its Table 2 because its codes have no fixed
+    preference; this is the assignment most favourable to it."""
+    from .agents.gail import ppo_policy
+
+    n = len(preferences)
+    returns = [summarize(evaluate(ppo_policy(ppo, c, n), env_id, preferences[:1], episodes, seed))["vector_return"][0]
+               for c in range(n)]
+    score = np.array([[normalized_scores([np.dot(returns[c], w)], [random[j]], [expert[j]])[0]
+                       for j, w in enumerate(preferences)] for c in range(n)])  # [code, preference]
+    return best_assignment(score)
+
+
+def best_assignment(score) -> list[int]:
+    """``codes[j]``, the code given to preference j, over all one-to-one assignments the one with the highest
+    total ``score[code, preference]`` (n! of them: n is the number of training preferences, 3 to 5 here)."""
+    import itertools
+
+    score = np.asarray(score, dtype=float)
+    n = len(score)
+    return list(max(itertools.permutations(range(n)), key=lambda p: sum(score[c, j] for j, c in enumerate(p))))
+
+
+def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, test_episodes: int, codes: bool):
+    """The loop :func:`learn_gail` and :func:`learn_infogail` share: periodic evaluation, checkpoints, resume,
+    best, test and final scores. Returns the results, the best PPO policy and (InfoGAIL) its matched codes."""
     import copy
     import math
     import time
     from pathlib import Path
 
-    from .agents.gail import ppo_policy, train_gail
+    from .agents.gail import infogail_policy, ppo_policy, train_gail, train_infogail
     from .train import load_checkpoint, save_checkpoint
 
-    W = [list(map(float, preference))]
+    W = [list(map(float, w)) for w in W]
     random, expert = random_scores(env_id, W), expert_scores(demos, W)
     ckpt = Path(run_dir) / "checkpoint.pt" if run_dir else None
-    run = {"history": [], "losses": [], "best": {"step": None, "score": -math.inf, "policy": None}, "elapsed": 0.0}
+    run = {"history": [], "losses": [], "elapsed": 0.0,
+           "best": {"step": None, "score": -math.inf, "policy": None, "codes": None}}
+    key = W if codes else W[0]
     resume = None
     if ckpt is not None and ckpt.exists():
         state = load_checkpoint(ckpt)
         written, now = dict(state["config"]), config.to_dict()
         grew = written.pop("steps") <= now.pop("steps")  # only a larger `steps` may continue a run
-        if written != now or not grew or state["env_id"] != env_id or state["preference"] != W[0]:
-            raise ValueError(f"{ckpt} was written by a different GAIL run; use another run_dir "
-                             "(only a larger `steps` may continue a run).")
+        if written != now or not grew or state["env_id"] != env_id or state["preference"] != key:
+            raise ValueError(f"{ckpt} was written by a different {'InfoGAIL' if codes else 'GAIL'} run; use another "
+                             "run_dir (only a larger `steps` may continue a run).")
         resume, run = state["learner"], state["run"]
     resumed_from = resume["step"] if resume else None
     start = time.perf_counter() - run["elapsed"]
+    policy = lambda p, c: infogail_policy(p, W, c) if codes else ppo_policy(p)
 
     def crossed(every: int, step: int) -> bool:  # this round passed a multiple of `every`, or ended the run
         return step // every > (step - config.rollout) // every or step >= config.steps
@@ -225,29 +282,41 @@ def learn_gail(config, env_id: str, preference, demos: Demonstrations, run_dir=N
     def after_round(step, ppo, disc, info, snapshot):
         run["losses"].append([step, info])
         if crossed(config.eval_every, step):
-            row = {"step": step, **summarize(evaluate(ppo_policy(ppo), env_id, W, config.eval_episodes))}
+            matched = match_codes(ppo, env_id, W, random, expert, config.eval_episodes) if codes else None
+            row = {"step": step, **summarize(evaluate(policy(ppo, matched), env_id, W, config.eval_episodes))}
+            row.update({"codes": matched} if codes else {})
             run["history"].append(row)
-            score = float(normalized_scores(row["scalar_return"], random, expert)[0])
+            scalar = [float(np.dot(r, w)) for r, w in zip(row["vector_return"], W)]
+            score = float(np.mean(normalized_scores(scalar, random, expert)))
             if score > run["best"]["score"]:
-                run["best"] = {"step": step, "score": score, "policy": copy.deepcopy(ppo.policy.state_dict())}
+                run["best"] = {"step": step, "score": score, "policy": copy.deepcopy(ppo.policy.state_dict()),
+                               "codes": matched}
         if ckpt is not None and crossed(config.checkpoint_every, step):
             run["elapsed"] = time.perf_counter() - start
             ckpt.parent.mkdir(parents=True, exist_ok=True)
-            save_checkpoint(ckpt, {"config": config.to_dict(), "env_id": env_id, "preference": W[0],
+            save_checkpoint(ckpt, {"config": config.to_dict(), "env_id": env_id, "preference": key,
                                    "learner": snapshot(), "run": run})
 
-    ppo, _ = train_gail(env_id, W[0], demos, config, callback=after_round, resume=resume)
+    if codes:
+        ppo = train_infogail(env_id, W, demos, config, config.info_weight, after_round, resume)[0]
+    else:
+        ppo = train_gail(env_id, W[0], demos, config, callback=after_round, resume=resume)[0]
     best = copy.deepcopy(ppo.policy)
     if run["best"]["policy"] is not None:
         best.load_state_dict(run["best"]["policy"])
-    scores = lambda policy, episodes, **seed: score_policy(ppo_policy(policy), env_id, W, demos, episodes, random,
-                                                           **seed)
+    best_codes = run["best"]["codes"]
+    final_codes = match_codes(ppo, env_id, W, random, expert, config.eval_episodes) if codes else None
+    scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random, **seed)
+    with_codes = lambda block, c: {**block, "codes": c} if codes else block
     step = run["best"]["step"]
-    return {"algo": "gail", "final": scores(ppo.policy, config.eval_episodes),
-            "best": dict(scores(best, config.eval_episodes), step=step),
-            "test": dict(scores(best, test_episodes, seed=TEST_SEED), step=step, episodes=test_episodes),
-            "history": run["history"], "losses": run["losses"], "train_wall_time_s": time.perf_counter() - start,
-            "resumed_from": resumed_from}
+    out = {"algo": "infogail" if codes else "gail",
+           "final": with_codes(scores(ppo.policy, final_codes, config.eval_episodes), final_codes),
+           "best": with_codes(dict(scores(best, best_codes, config.eval_episodes), step=step), best_codes),
+           "test": with_codes(dict(scores(best, best_codes, test_episodes, seed=TEST_SEED), step=step,
+                                   episodes=test_episodes), best_codes),
+           "history": run["history"], "losses": run["losses"], "train_wall_time_s": time.perf_counter() - start,
+           "resumed_from": resumed_from}
+    return out, best, best_codes
 
 
 def read_runs(pattern: str, root=None) -> list[dict]:

@@ -167,6 +167,49 @@ def test_train_gail_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys, extr
     assert message in err and len(err.splitlines()) == 1 and not (tmp_path / "r.json").exists()
 
 
+def test_best_assignment_gives_each_preference_the_code_that_plays_it_best():
+    from moirl_lite.experiment import best_assignment
+
+    assert best_assignment([[0.1, 0.9], [0.8, 0.2]]) == [1, 0]  # preference 0 is code 1's, preference 1 code 0's
+    # one to one: code 0 plays both preferences best, but preference 1 loses less by taking code 2
+    assert best_assignment([[1.0, 0.9, 0.0], [0.0, 0.0, 1.0], [0.0, 0.8, 0.0]]) == [0, 2, 1]
+
+
+def test_train_infogail_on_the_command_line_records_its_codes_and_both_nmi_protocols(tmp_path):
+    """``train --algo infogail``: every evaluation says which code played which preference, and --disentangle
+    adds Table 1's NMI/ENT under the mean-action and the sampled protocol."""
+    import json
+
+    from moirl_lite import cli
+
+    argv = ["train", "--algo", "infogail", "--config", str(project_root() / "configs/dst/infogail.json"),
+            "--preferences", "0.9,0.1;0.5,0.5;0.1,0.9", "--demos", str(DEMOS), "--steps", "2048", "--eval-every",
+            "1024", "--test-episodes", "1", "--disentangle", "3", "--results", str(tmp_path / "r.json")]
+    assert cli.main(argv) == 0
+    res = json.loads((tmp_path / "r.json").read_text())["results"]
+    assert res["algo"] == "infogail" and [h["step"] for h in res["history"]] == [1024, 2048]
+    for block in (*res["history"], res["best"], res["test"], res["final"]):
+        assert sorted(block["codes"]) == [0, 1, 2]
+    assert len(res["test"]["normalized_return"]) == 3
+    assert set(res["disentanglement"]) == {"mean action", "sampled"}
+    assert all(0.0 <= d["nmi"] <= 1.0 and d["episodes"] == 3 for d in res["disentanglement"].values())
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--preferences", "0.5,0.5"], "at least two --preferences"),
+    (["--preferences", "0.5,0.5;0.2,0.8"], "--demos"),  # 0.2,0.8 made none of the demonstrations
+    (["--preferences", "0.5,0.5,0.0;0.1,0.9,0.0"], "objectives"),
+])
+def test_train_infogail_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys, extra, message):
+    from moirl_lite import cli
+
+    argv = ["train", "--algo", "infogail", "--config", str(project_root() / "configs/dst/infogail.json"), "--demos",
+            str(DEMOS), "--results", str(tmp_path / "r.json"), *extra]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and not (tmp_path / "r.json").exists(), err
+
+
 def test_gail_config_refuses_unknown_and_bad_settings():
     with pytest.raises(ValueError, match="unknown setting 'rollouts'"):
         GAILConfig.from_dict({"rollouts": 5})

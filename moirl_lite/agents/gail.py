@@ -93,6 +93,7 @@ class GAILConfig:
     ent_coef: float = 0.0
     gamma: float = 0.99
     reward: str = "positive"  # Ho & Ermon's −log(1 − D); "logit": log D − log(1 − D)
+    info_weight: float = 1.0  # InfoGAIL's λ₁ on log Q(c | s, a) (the paper's Table 12)
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
     time_limit: int = 100
     seed: int = 0
@@ -288,7 +289,7 @@ def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig()
 
 
 def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(),
-                   info_weight: float = 1.0, callback=None):
+                   info_weight: float = 1.0, callback=None, resume=None):
     """InfoGAIL (Li et al. 2017): GAIL on every preference's demonstrations at once, unlabelled, with a latent
     code c of one value per preference (:class:`LatentCode`) and a posterior Q(c | s, a) (:class:`Posterior`).
     The policy's reward adds λ₁ log Q(c | s, a), the variational lower bound of the mutual information
@@ -303,15 +304,16 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     in opposite directions, 16 k steps): with "positive", 3 of 4 runs (seeds 0 and 1, rollouts of 1 000 and
     1 024, one with an entropy bonus of 0.01) put both codes on one expert, apart only by speed (NMI 0), the
     collapse of the paper's Figure 1c; with "logit" and rollouts of 1 000, 4 of 4 runs (seeds 0 to 3) gave each
-    expert its own code (NMI 1.0; seed 0 is a test). At 8 k steps seed 1 had not yet separated. Not yet behind
-    ``train --algo`` and not yet run on continuous DST or the robots; before :data:`MIN_STD`, with "positive",
-    both DST codes ended on the 0.7 treasure. Q's learning rate is the paper's 0.01.
+    expert its own code (NMI 1.0; seed 0 is a test). At 8 k steps seed 1 had not yet separated. Before
+    :data:`MIN_STD`, with "positive", both DST codes ended on the 0.7 treasure. Q's learning rate is the paper's
+    0.01. ``callback`` and ``resume`` are :func:`train_gail`'s; ``train --algo infogail`` runs it by the learners'
+    protocol (:func:`moirl_lite.experiment.learn_infogail`).
     """
     limit = config.time_limit if config.absorbing else None
     pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
     e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
     return _adversarial(env_id, np.atleast_2d(preferences)[0], e_obs, e_act, config, len(pairs), info_weight,
-                        callback)
+                        callback, resume)
 
 
 def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: int = 0,
@@ -398,11 +400,12 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
     return ppo, disc, posterior
 
 
-def ppo_policy(ppo, code: int | None = None, n_codes: int = 0):
+def ppo_policy(ppo, code: int | None = None, n_codes: int = 0, deterministic: bool = True):
     """A trained PPO model (or its ``ppo.policy``) as our ``act(obs, ω)`` (deterministic: the Gaussian's mean,
     clipped), for :func:`~moirl_lite.evaluate.evaluate`. A GAIL learner knows one preference, so ω is not read;
     an InfoGAIL learner is told its latent ``code`` of ``n_codes``. A policy trained through an absorbing state (its
-    observations one longer than the task's) sees live states with the flag 0."""
+    observations one longer than the task's) sees live states with the flag 0. ``deterministic=False`` samples
+    the Gaussian instead (the "sampled" protocol of Chapter 5's NMI)."""
     space, dim = ppo.action_space, ppo.observation_space.shape[0]
     one_hot = np.eye(n_codes, dtype=np.float32)[code] if n_codes else np.zeros(0, np.float32)
 
@@ -410,7 +413,21 @@ def ppo_policy(ppo, code: int | None = None, n_codes: int = 0):
         obs = np.asarray(obs, dtype=np.float32)
         flag = np.zeros(dim - len(obs) - len(one_hot), np.float32)  # 1 with an absorbing state, else 0
         obs = np.concatenate([obs, flag, one_hot])
-        action, _ = ppo.predict(obs, deterministic=True)
+        action, _ = ppo.predict(obs, deterministic=deterministic)
         return clip_actions(action, space).astype(np.float32)
+
+    return act
+
+
+def infogail_policy(ppo, preferences, codes, deterministic: bool = True):
+    """An InfoGAIL learner as ``act(obs, ω)``: preference ``preferences[j]`` plays latent code ``codes[j]``.
+    InfoGAIL's codes carry no preference, so someone has to say which code stands for which
+    (:func:`moirl_lite.experiment.match_codes`)."""
+    W = np.asarray(preferences, dtype=float)
+    acts = [ppo_policy(ppo, int(c), len(W), deterministic) for c in codes]
+
+    def act(obs, pref):
+        j = int(np.argmin(np.abs(W - np.asarray(pref, dtype=float)).sum(1)))
+        return acts[j](obs, pref)
 
     return act
