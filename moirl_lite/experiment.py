@@ -306,7 +306,8 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
         best.load_state_dict(run["best"]["policy"])
     best_codes = run["best"]["codes"]
     final_codes = match_codes(ppo, env_id, W, random, expert, config.eval_episodes) if codes else None
-    scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random, **seed)
+    scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random,
+                                                         keep_paths=codes, **seed)  # InfoGAIL: Figure 1c's paths
     with_codes = lambda block, c: {**block, "codes": c} if codes else block
     step = run["best"]["step"]
     out = {"algo": "infogail" if codes else "gail",
