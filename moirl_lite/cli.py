@@ -142,7 +142,7 @@ def _learner_config(args) -> tuple[TrainConfig, list]:
 GAIL_FLAGS = ("steps", "seed", "hidden", "eval_every", "eval_episodes", "checkpoint_every")  # shared with TrainConfig
 
 
-ADVERSARIAL = ("gail", "infogail")  # the learners whose settings are agents.gail.GAILConfig
+ADVERSARIAL = ("gail", "infogail", "ess_infogail")  # the learners whose settings are agents.gail.GAILConfig
 
 
 def _gail_config(args) -> tuple[dict, GAILConfig]:
@@ -161,7 +161,7 @@ def _gail_config(args) -> tuple[dict, GAILConfig]:
     if other:
         raise ValueError(f"--algo {args.algo} does not take --{other[0].replace('_', '-')}; its settings are "
                          f"{', '.join('--' + f.replace('_', '-') for f in GAIL_FLAGS)} and --config.")
-    disentangle = ("--disentangle", args.disentangle if args.algo == "gail" else None)
+    disentangle = ("--disentangle", args.disentangle if args.algo == "gail" else None)  # one preference: no NMI
     unsupported = [flag for flag, given in (("--actor-out", args.actor_out), disentangle,
                                             ("--keep-paths", args.keep_paths)) if given]
     if unsupported:
@@ -176,30 +176,37 @@ def _gail_config(args) -> tuple[dict, GAILConfig]:
         raise ValueError(f"--algo {args.algo} needs an environment and preferences: give --env-id and --preferences.")
     if args.algo == "gail" and len(prefs) != 1:
         raise ValueError("--algo gail learns one preference: give one --preferences.")
-    if args.algo == "infogail" and len(prefs) < 2:
-        raise ValueError("--algo infogail learns one latent code per preference: give at least two --preferences.")
+    if args.algo != "gail" and len(prefs) < 2:
+        raise ValueError(f"--algo {args.algo} learns one latent code per preference: give at least two "
+                         "--preferences.")
     config = GAILConfig.from_dict(values, f"--config {args.config}" if args.config else "the flags")
     return {**config.to_dict(), "algo": args.algo, "env_id": env_id, "preferences": prefs, "regime": args.regime,
             "true_preferences": prefs}, config
 
 
 def cmd_train_gail(args) -> dict:
+    from . import annotation
     from .experiment import learn_gail, learn_infogail
 
     block, config = _gail_config(args)
-    if args.regime != "as-is":
+    if args.regime != "as-is" and args.algo != "ess_infogail":
         raise ValueError(f"--algo {args.algo} learns from the demonstrations as they are: use --regime as-is.")
-    demos = _load_demos(args.demos, block["env_id"])
+    all_demos = _load_demos(args.demos, block["env_id"])
+    demos = annotation.apply_regime(all_demos, args.regime, config.seed)
     if len(block["preferences"][0]) != demos.reward_dim:
         raise ValueError(f"--preferences have {len(block['preferences'][0])} objectives; {block['env_id']} has "
                          f"{demos.reward_dim}.")
-    if args.algo == "infogail":
-        try:  # every demonstration's expert is one of the preferences
+    if args.algo != "gail":
+        try:  # every demonstration's expert is one of the preferences, and (Ess) every preference has a label
             demos.preference_index(block["preferences"], "preference")
+            if args.algo == "ess_infogail":
+                from .agents.gail import labelled_pairs
+
+                labelled_pairs(demos, block["preferences"])
         except ValueError as err:
-            raise ValueError(f"--demos {args.demos}: {err}") from None
+            raise ValueError(f"--demos {args.demos} (--regime {args.regime}): {err}") from None
         out = learn_infogail(config, block["env_id"], block["preferences"], demos, args.run_dir, args.test_episodes,
-                             args.disentangle or 0)
+                             args.disentangle or 0, args.algo == "ess_infogail", all_demos)
     else:
         out = learn_gail(config, block["env_id"], block["preferences"][0], demos, args.run_dir, args.test_episodes)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
@@ -387,10 +394,12 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="MOIQ, MOIQ-PA, IQ, BC or GAIL from demonstrations")
     _add_train_flags(p)
-    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc", "gail", "infogail", "gail_sac"], required=True,
+    p.add_argument("--algo", choices=["moiq", "moiq_pa", "iq", "bc", "gail", "infogail", "ess_infogail", "gail_sac"],
+                   required=True,
                    help="gail: one preference, settings of agents.gail.GAILConfig in --config; infogail: one latent "
-                        "code per preference, unlabelled, the same settings; gail_sac: GAIL with SAC as the "
-                        "generator (agents.gail_sac), one preference")
+                        "code per preference, unlabelled, the same settings; ess_infogail: InfoGAIL taught by the "
+                        "--regime's annotated demonstrations; gail_sac: GAIL with SAC as the generator "
+                        "(agents.gail_sac), one preference")
     p.add_argument("--expert-mix", dest="expert_mix", choices=["halves", "pooled"],
                    help="MOIQ-PA expert batch: Eq. 8's two halves (default) or all demonstrations pooled")
     p.add_argument("--window", type=lambda v: None if v == "full" else int(v),

@@ -195,23 +195,27 @@ def learn_gail(config, env_id: str, preference, demos: Demonstrations, run_dir=N
     episodes, and the final network. ``run_dir/checkpoint.pt`` is written every ``config.checkpoint_every``
     steps and resumed from when it exists. A resumed run continues from its last checkpoint but is not
     step-for-step the uninterrupted one: Stable-Baselines3 keeps the environments' state outside it."""
-    return _learn_adversarial(config, env_id, [preference], demos, run_dir, test_episodes, codes=False)[0]
+    return _learn_adversarial(config, env_id, [preference], demos, run_dir, test_episodes, "gail")[0]
 
 
 def learn_infogail(config, env_id: str, preferences, demos: Demonstrations, run_dir=None,
-                   test_episodes: int = 10, disentangle: int = 0) -> dict:
+                   test_episodes: int = 10, disentangle: int = 0, semi_supervised: bool = False,
+                   expert_demos: Demonstrations | None = None) -> dict:
     """InfoGAIL on every preference's demonstrations, unlabelled (Tables 1 and 6; Figure 1c), by
     :func:`learn_gail`'s protocol. Each evaluation first matches codes to preferences (:func:`match_codes`), and
     its score is the matched mean normalized return; ``codes`` in each block says which code played which
-    preference. ``disentangle`` > 0 adds Table 1's NMI/ENT of the best network over that many episodes per
-    code, classified by the network fitted to all demonstrations, under both of Chapter 5's protocols (the
-    Gaussian's mean and samples); NMI does not depend on the matching."""
+    preference. ``semi_supervised=True`` is Ess-InfoGAIL (Tables 1, 2 and 6), which learns from the annotated
+    demonstrations that code j is ``preferences[j]``: no matching, its ``codes`` are 0..n−1. ``disentangle`` > 0
+    adds Table 1's NMI/ENT of the best network over that many episodes per code, classified by the network
+    fitted to all demonstrations (``expert_demos``, default ``demos``) with their true preferences, under both
+    of Chapter 5's protocols (the Gaussian's mean and samples); NMI does not depend on the matching."""
     from .agents.gail import infogail_policy
 
     W = np.asarray(preferences, dtype=float).tolist()
-    out, best, codes = _learn_adversarial(config, env_id, W, demos, run_dir, test_episodes, codes=True)
+    kind = "ess_infogail" if semi_supervised else "infogail"
+    out, best, codes = _learn_adversarial(config, env_id, W, demos, run_dir, test_episodes, kind)
     if disentangle:
-        classifier = train_classifier(demos, W, seed=config.seed)
+        classifier = train_classifier(demos if expert_demos is None else expert_demos, W, seed=config.seed)
         out["disentanglement"] = {}
         for name, deterministic in (("mean action", True), ("sampled", False)):
             torch.manual_seed(config.seed)
@@ -246,19 +250,23 @@ def best_assignment(score) -> list[int]:
     return list(max(itertools.permutations(range(n)), key=lambda p: sum(score[c, j] for j, c in enumerate(p))))
 
 
-def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, test_episodes: int, codes: bool):
+def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, test_episodes: int, kind: str):
     """The loop :func:`learn_gail` and :func:`learn_infogail` share: periodic evaluation, checkpoints, resume,
-    best, test and final scores. Returns the results, the best PPO policy and (InfoGAIL) its matched codes."""
+    best, test and final scores. ``kind``: "gail", "infogail" or "ess_infogail". Returns the results, the best
+    PPO policy and (with codes) the code each preference is played with."""
     import copy
     import math
     import time
     from pathlib import Path
 
-    from .agents.gail import infogail_policy, ppo_policy, train_gail, train_infogail
+    from .agents.gail import infogail_policy, ppo_policy, train_ess_infogail, train_gail, train_infogail
     from .train import load_checkpoint, save_checkpoint
 
     W = [list(map(float, w)) for w in W]
+    codes = kind != "gail"
     random, expert = random_scores(env_id, W), expert_scores(demos, W)
+    fixed = list(range(len(W))) if kind == "ess_infogail" else None  # Ess-InfoGAIL's code j is preference j
+    match = lambda ppo: fixed or match_codes(ppo, env_id, W, random, expert, config.eval_episodes)
     ckpt = Path(run_dir) / "checkpoint.pt" if run_dir else None
     run = {"history": [], "losses": [], "elapsed": 0.0,
            "best": {"step": None, "score": -math.inf, "policy": None, "codes": None}}
@@ -269,8 +277,8 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
         written, now = dict(state["config"]), config.to_dict()
         grew = written.pop("steps") <= now.pop("steps")  # only a larger `steps` may continue a run
         if written != now or not grew or state["env_id"] != env_id or state["preference"] != key:
-            raise ValueError(f"{ckpt} was written by a different {'InfoGAIL' if codes else 'GAIL'} run; use another "
-                             "run_dir (only a larger `steps` may continue a run).")
+            raise ValueError(f"{ckpt} was written by a different {kind} run; use another run_dir "
+                             "(only a larger `steps` may continue a run).")
         resume, run = state["learner"], state["run"]
     resumed_from = resume["step"] if resume else None
     start = time.perf_counter() - run["elapsed"]
@@ -282,7 +290,7 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     def after_round(step, ppo, disc, info, snapshot):
         run["losses"].append([step, info])
         if crossed(config.eval_every, step):
-            matched = match_codes(ppo, env_id, W, random, expert, config.eval_episodes) if codes else None
+            matched = match(ppo) if codes else None
             row = {"step": step, **summarize(evaluate(policy(ppo, matched), env_id, W, config.eval_episodes))}
             row.update({"codes": matched} if codes else {})
             run["history"].append(row)
@@ -297,7 +305,9 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
             save_checkpoint(ckpt, {"config": config.to_dict(), "env_id": env_id, "preference": key,
                                    "learner": snapshot(), "run": run})
 
-    if codes:
+    if kind == "ess_infogail":
+        ppo = train_ess_infogail(env_id, W, demos, config, after_round, resume)[0]
+    elif kind == "infogail":
         ppo = train_infogail(env_id, W, demos, config, config.info_weight, after_round, resume)[0]
     else:
         ppo = train_gail(env_id, W[0], demos, config, callback=after_round, resume=resume)[0]
@@ -305,12 +315,12 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     if run["best"]["policy"] is not None:
         best.load_state_dict(run["best"]["policy"])
     best_codes = run["best"]["codes"]
-    final_codes = match_codes(ppo, env_id, W, random, expert, config.eval_episodes) if codes else None
+    final_codes = match(ppo) if codes else None
     scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random,
                                                          keep_paths=codes, **seed)  # InfoGAIL: Figure 1c's paths
     with_codes = lambda block, c: {**block, "codes": c} if codes else block
     step = run["best"]["step"]
-    out = {"algo": "infogail" if codes else "gail",
+    out = {"algo": kind,
            "final": with_codes(scores(ppo.policy, final_codes, config.eval_episodes), final_codes),
            "best": with_codes(dict(scores(best, best_codes, config.eval_episodes), step=step), best_codes),
            "test": with_codes(dict(scores(best, best_codes, test_episodes, seed=TEST_SEED), step=step,

@@ -128,6 +128,44 @@ def test_infogail_gives_each_of_two_well_separated_experts_its_own_code():
     assert nmi(codes, sides) >= 0.9, (codes, sides)
 
 
+def test_ess_infogail_ties_each_code_to_the_preference_of_its_labelled_demonstration():
+    """Ess-InfoGAIL (issue 26): on tests/two_ways.py with one labelled demonstration per direction ("low"), code 0
+    goes the way of preference 0's expert and code 1 the other way: a fixed correspondence, which InfoGAIL has
+    not (seed 0, 8 k steps; seeds 0 to 2 did at 8 k and 16 k steps)."""
+    from moirl_lite import annotation
+    from moirl_lite.agents.gail import train_ess_infogail
+
+    two_ways.register()
+    noise = np.random.default_rng(0)
+
+    def expert(obs, w):
+        forward = (1.0 if w[0] > 0.5 else -1.0) * 0.8 + noise.normal(0, 0.2)
+        return np.clip([forward, noise.normal(0, 0.3)], -1, 1).astype(np.float32)
+
+    demos = concatenate(*[collect_demonstrations(expert, two_ways.ENV_ID, w, episodes=10, seed=i)
+                          for i, w in enumerate(two_ways.PREFS)])
+    low = annotation.apply_regime(demos, "low", 0)
+    config = GAILConfig(steps=8_000, rollout=1000, absorbing=False, time_limit=20, seed=0, reward="logit")
+    ppo, _, _ = train_ess_infogail(two_ways.ENV_ID, two_ways.PREFS, low, config)
+    dx = [evaluate(ppo_policy(ppo, c, 2), two_ways.ENV_ID, [two_ways.PREFS[0]], episodes=3)[0].vector_returns[:, 0]
+          for c in range(2)]
+    assert dx[0].mean() > 0.5 and dx[1].mean() < -0.5, dx
+
+
+def test_labelled_pairs_are_the_annotated_demonstrations_under_their_labels():
+    from moirl_lite import annotation
+    from moirl_lite.agents.gail import labelled_pairs
+
+    demos = Demonstrations.load(DEMOS)
+    prefs = np.unique(demos.preference, axis=0)[::-1]  # [0.9, 0.1] first
+    low = annotation.apply_regime(demos, "low", 0)  # one annotated trajectory per preference
+    obs, act, code = labelled_pairs(low, prefs)
+    mine = [low.lengths[low.annotated & np.all(np.isclose(low.label, w), axis=1)].sum() for w in prefs]
+    assert np.bincount(code).tolist() == mine and len(obs) == len(act) == sum(mine)
+    with pytest.raises(ValueError, match="No annotated demonstration is labelled"):
+        labelled_pairs(low, [*prefs, [0.3, 0.7]])
+
+
 def test_train_gail_on_the_command_line_writes_results_resumes_and_is_recognised_as_done(tmp_path):
     """``train --algo gail``: the learners' results format and provenance, a resumed run that only adds steps,
     and the configuration the sweep runner compares (moirl_lite.sweep.is_done)."""
@@ -175,21 +213,25 @@ def test_best_assignment_gives_each_preference_the_code_that_plays_it_best():
     assert best_assignment([[1.0, 0.9, 0.0], [0.0, 0.0, 1.0], [0.0, 0.8, 0.0]]) == [0, 2, 1]
 
 
-def test_train_infogail_on_the_command_line_records_its_codes_and_both_nmi_protocols(tmp_path):
-    """``train --algo infogail``: every evaluation says which code played which preference, and --disentangle
-    adds Table 1's NMI/ENT under the mean-action and the sampled protocol."""
+@pytest.mark.parametrize("algo, regime", [("infogail", "as-is"), ("ess_infogail", "low")])
+def test_train_infogail_on_the_command_line_records_its_codes_and_both_nmi_protocols(tmp_path, algo, regime):
+    """``train --algo infogail|ess_infogail``: every evaluation says which code played which preference (always
+    0, 1, 2 for Ess-InfoGAIL, which is taught them), and --disentangle adds Table 1's NMI/ENT under the
+    mean-action and the sampled protocol."""
     import json
 
     from moirl_lite import cli
 
-    argv = ["train", "--algo", "infogail", "--config", str(project_root() / "configs/dst/infogail.json"),
+    argv = ["train", "--algo", algo, "--config", str(project_root() / "configs/dst/infogail.json"), "--regime", regime,
             "--preferences", "0.9,0.1;0.5,0.5;0.1,0.9", "--demos", str(DEMOS), "--steps", "2048", "--eval-every",
             "1024", "--test-episodes", "1", "--disentangle", "3", "--results", str(tmp_path / "r.json")]
     assert cli.main(argv) == 0
     res = json.loads((tmp_path / "r.json").read_text())["results"]
-    assert res["algo"] == "infogail" and [h["step"] for h in res["history"]] == [1024, 2048]
+    assert res["algo"] == algo and [h["step"] for h in res["history"]] == [1024, 2048]
+    assert res["annotated"] == (3 if regime == "low" else 30)
     for block in (*res["history"], res["best"], res["test"], res["final"]):
-        assert sorted(block["codes"]) == [0, 1, 2]
+        assert sorted(block["codes"]) == [0, 1, 2] and (algo == "infogail" or block["codes"] == [0, 1, 2])
+        assert len(block.get("paths", [])) in (0, 3)
     assert len(res["test"]["normalized_return"]) == 3
     assert set(res["disentanglement"]) == {"mean action", "sampled"}
     assert all(0.0 <= d["nmi"] <= 1.0 and d["episodes"] == 3 for d in res["disentanglement"].values())
@@ -199,6 +241,7 @@ def test_train_infogail_on_the_command_line_records_its_codes_and_both_nmi_proto
     (["--preferences", "0.5,0.5"], "at least two --preferences"),
     (["--preferences", "0.5,0.5;0.2,0.8"], "--demos"),  # 0.2,0.8 made none of the demonstrations
     (["--preferences", "0.5,0.5,0.0;0.1,0.9,0.0"], "objectives"),
+    (["--preferences", "0.9,0.1;0.5,0.5;0.1,0.9", "--regime", "low"], "--regime as-is"),
 ])
 def test_train_infogail_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys, extra, message):
     from moirl_lite import cli

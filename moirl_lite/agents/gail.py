@@ -94,6 +94,8 @@ class GAILConfig:
     gamma: float = 0.99
     reward: str = "positive"  # Ho & Ermon's −log(1 − D); "logit": log D − log(1 − D)
     info_weight: float = 1.0  # InfoGAIL's λ₁ on log Q(c | s, a) (the paper's Table 12)
+    label_weight: float = 4.0  # Ess-InfoGAIL: Q's cross-entropy on the annotated demonstrations (our reading of λ₂)
+    entropy_weight: float = 3.0  # Ess-InfoGAIL: Q's mean entropy on the expert pairs (our reading of λ₃)
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
     time_limit: int = 100
     seed: int = 0
@@ -316,9 +318,48 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
                         callback, resume)
 
 
+def train_ess_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(), callback=None,
+                       resume=None):
+    """Ess-InfoGAIL (Fu et al. 2023): InfoGAIL whose posterior Q(c | s, a) is also taught by the few annotated
+    demonstrations, so code j stands for ``preferences[j]`` and no one has to match codes afterwards. Q's loss
+    adds, to InfoGAIL's cross-entropy on the policy's pairs, ``config.label_weight`` times the cross-entropy of
+    the annotated demonstrations' pairs against their labels (the semi-supervised term) and
+    ``config.entropy_weight`` times the mean entropy of Q on all expert pairs, labelled or not (the
+    regularized-information-maximization term, which asks Q to be sure of each unlabelled pair). The policy's
+    reward is InfoGAIL's, with λ₁ = ``config.info_weight``. Choices ours where the paper leaves them: codes are
+    drawn uniformly (Fu et al. estimate the code prior, for imbalanced data; our regimes but one are balanced),
+    one-hot (their Gumbel-softmax at τ = 0.1 is nearly that), and without their continuous skill variable.
+    ``demos`` must have at least one annotated trajectory per preference (``annotation.apply_regime``)."""
+    W = np.atleast_2d(preferences)
+    limit = config.time_limit if config.absorbing else None
+    pairs = [expert_pairs(demos, w, limit) for w in W]
+    e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
+    labelled = labelled_pairs(demos, W, limit)
+    return _adversarial(env_id, W[0], e_obs, e_act, config, len(W), config.info_weight, callback, resume, labelled)
+
+
+def labelled_pairs(demos, preferences, time_limit: int | None = None):
+    """The annotated demonstrations' (s, a) pairs and the index of each one's label among ``preferences``
+    (absorbing pairs left out: they look alike under every code). Raises ``ValueError`` if a preference has
+    no annotated trajectory."""
+    import dataclasses
+
+    obs, act, code = [], [], []
+    for j, w in enumerate(preferences):
+        mine = demos.annotated & np.all(np.isclose(demos.label, w), axis=1)
+        if not mine.any():
+            raise ValueError(f"No annotated demonstration is labelled {np.asarray(w).tolist()}.")
+        chosen = demos.select(np.flatnonzero(mine))
+        o, a = expert_pairs(dataclasses.replace(chosen, preference=chosen.label), w, time_limit)
+        live = ~absorbed(o) if time_limit else np.ones(len(o), bool)
+        obs.append(o[live]), act.append(a[live]), code.append(np.full(int(live.sum()), j))
+    return np.concatenate(obs), np.concatenate(act), np.concatenate(code)
+
+
 def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: int = 0,
-                 info_weight: float = 0.0, callback=None, resume=None):
-    """The loop GAIL and InfoGAIL share: PPO rollouts on D's reward (+ λ₁ log Q with codes), then D and Q."""
+                 info_weight: float = 0.0, callback=None, resume=None, labelled=None):
+    """The loop GAIL and InfoGAIL share: PPO rollouts on D's reward (+ λ₁ log Q with codes), then D and Q.
+    ``labelled`` (obs, act, code) makes it Ess-InfoGAIL: Q also learns those labels and to be sure of expert pairs."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -391,6 +432,9 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
                 if n_codes and len(live):
                     live_pairs = (torch.as_tensor(p_obs[live]), torch.as_tensor(p_act[live]))
                     q_loss = F.cross_entropy(posterior(*live_pairs), torch.as_tensor(codes[live]))
+                    if labelled is not None:
+                        q_loss = q_loss + semi_supervised_loss(posterior, labelled, e_obs[e], e_act[e], rng,
+                                                               config, len(idx))
                     q_optimizer.zero_grad()
                     q_loss.backward()
                     q_optimizer.step()
@@ -398,6 +442,19 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
         if callback is not None:
             callback(ppo.num_timesteps, ppo, disc, info, snapshot)
     return ppo, disc, posterior
+
+
+def semi_supervised_loss(posterior, labelled, e_obs, e_act, rng, config: GAILConfig, batch: int) -> torch.Tensor:
+    """Ess-InfoGAIL's terms of Q's loss: λ₂ · cross-entropy on ``batch`` annotated pairs drawn from ``labelled``,
+    plus λ₃ · the mean entropy of Q(· | s, a) on the expert pairs ``e_obs, e_act`` (absorbed ones left out)."""
+    lab_obs, lab_act, lab_code = labelled
+    pick = rng.integers(len(lab_obs), size=batch)
+    supervised = F.cross_entropy(posterior(torch.as_tensor(lab_obs[pick]), torch.as_tensor(lab_act[pick])),
+                                 torch.as_tensor(lab_code[pick]))
+    live = ~absorbed(e_obs) if config.absorbing else np.ones(len(e_obs), bool)
+    log_q = torch.log_softmax(posterior(torch.as_tensor(e_obs[live]), torch.as_tensor(e_act[live])), -1)
+    entropy = -(log_q.exp() * log_q).sum(-1).mean()
+    return config.label_weight * supervised + config.entropy_weight * entropy
 
 
 def ppo_policy(ppo, code: int | None = None, n_codes: int = 0, deterministic: bool = True):
