@@ -245,6 +245,26 @@ def regime_table(regimes: dict[str, list[dict]], prefs, mean_action: dict[str, l
     return "\n".join(rows)
 
 
+def latent_code_table(methods: dict[str, list[dict] | None], prefs, paper: dict[str, str] | None = None) -> str:
+    """InfoGAIL and Ess-InfoGAIL on one row each (Tables 1 and 2, Chapter 5): NMI / ENT under both protocols
+    (their files keep both in ``disentanglement``), the best network's held-out normalized return per preference
+    (InfoGAIL's with each preference played by its best-matched code, ``experiment.match_codes``) and the
+    paper's cells. None: not run yet."""
+    paper = paper or {}
+    rows = ["| method | seeds | NMI / ENT, mean action | NMI / ENT, sampled | " + " | ".join(map(str, prefs))
+            + " | paper |", "|---|---|---|---|" + "---|" * len(prefs) + "---|"]
+    for name, runs in methods.items():
+        if not runs:
+            rows.append(f"| {name} | 0 | not run | not run | " + " | ".join("–" for _ in prefs)
+                        + f" | {paper.get(name, '—')} |")
+            continue
+        view = lambda protocol: [{"results": {"disentanglement": r["results"]["disentanglement"][protocol]}}
+                                 for r in runs]
+        rows.append(f"| {name} | {len(runs)} | {nmi_ent(view('mean action'))} | {nmi_ent(view('sampled'))} | "
+                    + cells(normalized(runs)) + f" | {paper.get(name, '—')} |")
+    return "\n".join(rows)
+
+
 def annotation_table(regimes: dict[str, list[dict]], prefs) -> str:
     """How many trajectories each regime labelled, the best network's normalized return per preference, and
     the posterior's accuracy on the unlabelled ones at the end of training (Chapter 5's 1 % and imbalance)."""

@@ -176,3 +176,17 @@ def test_best_within_reads_the_learning_curve_up_to_a_budget(tmp_path):
     with pytest.raises(ValueError, match="no evaluation at or before step 500"):
         report.best_within("x", "iq", 2, 500, tmp_path)
 
+
+
+def test_latent_code_table_reads_both_protocols_and_says_what_has_not_run():
+    def run(mean_nmi, sampled_nmi, test):
+        blocks = {"mean action": {"nmi": mean_nmi, "ent": 0.0}, "sampled": {"nmi": sampled_nmi, "ent": 0.5}}
+        return {"results": {"disentanglement": blocks, "test": {"normalized_return": test}}}
+
+    runs = [run(0.0, 0.2, [1.0, 0.0]), run(1.0, 0.4, [0.5, 0.0])]
+    lines = report.latent_code_table({"InfoGAIL": runs, "Ess-InfoGAIL": None}, [[0.9, 0.1], [0.1, 0.9]],
+                                     {"InfoGAIL": "0.73 ± 0"}).splitlines()
+    assert lines[0].startswith("| method | seeds | NMI / ENT, mean action | NMI / ENT, sampled | [0.9, 0.1] |")
+    assert lines[2] == ("| InfoGAIL | 2 | 0.50 ± 0.50 / 0.00 ± 0.00 | 0.30 ± 0.10 / 0.50 ± 0.00 | 0.75 ± 0.25 | "
+                        "0.00 ± 0.00 | 0.73 ± 0 |")
+    assert lines[3] == "| Ess-InfoGAIL | 0 | not run | not run | – | – | — |"
