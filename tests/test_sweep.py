@@ -39,7 +39,8 @@ def test_sweep_files_reproduce_the_old_scripts(toml, fixture, pattern):
 
 def test_the_ablations_are_the_old_scripts_optional_jobs():
     jobs = sweep.load(ROOT / "experiments/mujoco.toml")
-    chosen = [j.argv for j in jobs if j.optional and not any(k in j.name for k in ("300k", "absorbing", "width", "demos", "consensus", "vector_reg", "a7"))]
+    later = ("300k", "absorbing", "width", "demos", "consensus", "vector_reg", "a7")  # added after the scripts
+    chosen = [j.argv for j in jobs if j.optional and not any(k in j.name for k in later)]
     assert chosen == old_jobs("mujoco_ablations")
     continued = sweep.select(jobs, "hopper/moiq_beta5_300k_seed1")[0]  # the old script's `cp` of the 100k checkpoint
     assert continued.start_from == "runs/mujoco/hopper/moiq_beta5_seed1/checkpoint.pt"
