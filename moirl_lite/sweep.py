@@ -256,10 +256,17 @@ def same_command(written: list[str], argv: list[str]) -> bool:
 def same_config(planned: dict, written: dict) -> bool:
     """Whether a results file's ``config`` is the one a job would use now. A setting added to TrainConfig after
     the file was written is absent from it: it matches when the job uses that setting's default (the behaviour
-    the run had); other absent keys (``regime``, ``keep_best``, ...) are recorded facts of later versions."""
-    from .train_config import TrainConfig
+    the run had); other absent keys (``regime``, ``keep_best``, ...) are recorded facts of later versions. The
+    adversarial learners' settings are :class:`~moirl_lite.agents.gail.GAILConfig`'s, with its defaults."""
+    from .train_config import ALGOS, TrainConfig
 
-    defaults = TrainConfig(algo=planned.get("algo", "sac")).to_dict_json()
+    algo = planned.get("algo", "sac")
+    if algo in ALGOS:
+        defaults = TrainConfig(algo=algo).to_dict_json()
+    else:  # gail, infogail, ess_infogail
+        from .agents.gail import GAILConfig
+
+        defaults = json.loads(json.dumps(GAILConfig().to_dict()))
     for key, value in planned.items():
         if key in written:
             if written[key] != value:

@@ -110,6 +110,21 @@ def test_done_means_same_command_and_configuration(tmp_path):
     assert not sweep.is_done(job, root)  # the configuration file changed: the job runs again
 
 
+def test_an_adversarial_job_is_done_when_its_file_lacks_only_a_later_setting_at_its_default(tmp_path):
+    from moirl_lite.provenance import write_results
+
+    job = sweep.select(sweep.load(ROOT / "experiments/baselines.toml"), "dst/gail_pref0_seed0")[0]
+    (tmp_path / "configs/dst").mkdir(parents=True)
+    shutil.copy(ROOT / "configs/dst/gail.json", tmp_path / "configs/dst/gail.json")
+    config = json.loads(json.dumps(sweep.planned_config(job)))
+    older = {k: v for k, v in config.items() if k != "info_weight"}  # written before InfoGAIL's λ₁ existed
+    write_results(tmp_path / job.results, {}, {"command": ["python", "-m", "moirl_lite", *job.argv], "config": older})
+    assert sweep.is_done(job, tmp_path)
+    write_results(tmp_path / job.results, {}, {"command": ["python", "-m", "moirl_lite", *job.argv],
+                                               "config": {**older, "disc_lr": 0.001}})
+    assert not sweep.is_done(job, tmp_path)
+
+
 TINY = ("train --algo moiq --config configs/dst/moiq.json --steps 800 --warmup 100 --hidden 32,32 --batch-size 32 "
         "--eval-every 400 --checkpoint-every 200 --no-sweep --test-episodes 1 --demos data/dst/demos.npz --no-progress "
         "--seed {seed} --run-dir runs/{name} --results results/{name}.json")
