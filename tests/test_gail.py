@@ -258,5 +258,7 @@ def test_gail_config_refuses_unknown_and_bad_settings():
         GAILConfig.from_dict({"rollouts": 5})
     with pytest.raises(ValueError, match="reward="):
         GAILConfig(reward="wasserstein")
+    with pytest.raises(ValueError, match="info_reward="):
+        GAILConfig(info_reward="entropy")
     with pytest.raises(ValueError, match="steps=0"):
         GAILConfig(steps=0)

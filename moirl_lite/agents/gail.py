@@ -94,6 +94,7 @@ class GAILConfig:
     gamma: float = 0.99
     reward: str = "positive"  # Ho & Ermon's −log(1 − D); "logit": log D − log(1 − D)
     info_weight: float = 1.0  # InfoGAIL's λ₁ on log Q(c | s, a) (the paper's Table 12)
+    info_reward: str = "log_q"  # "log_q": λ₁ log Q(c|s,a) (≤ 0); "mi": λ₁ (log Q(c|s,a) + log n), the bound's H(c) per step
     label_weight: float = 4.0  # Ess-InfoGAIL: Q's cross-entropy on the annotated demonstrations (our reading of λ₂)
     entropy_weight: float = 3.0  # Ess-InfoGAIL: Q's mean entropy on the expert pairs (our reading of λ₃)
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
@@ -112,6 +113,8 @@ class GAILConfig:
                 raise ValueError(f"GAILConfig {name}={value!r}: must be a whole number of at least 1.")
         if self.reward not in ("positive", "logit"):
             raise ValueError(f"GAILConfig reward={self.reward!r}: use 'positive' or 'logit'.")
+        if self.info_reward not in ("log_q", "mi"):
+            raise ValueError(f"GAILConfig info_reward={self.info_reward!r}: use 'log_q' or 'mi'.")
 
     @classmethod
     def from_dict(cls, values: dict, source: str = "the configuration") -> GAILConfig:
@@ -384,7 +387,8 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
         with torch.inference_mode():
             logits = posterior(torch.as_tensor(obs[:, :task_dim]), torch.as_tensor(act, dtype=torch.float32))
         code = obs[:, task_dim:].argmax(1)
-        bonus = info_weight * torch.log_softmax(logits, -1)[torch.arange(len(code)), code].numpy()
+        log_q = torch.log_softmax(logits, -1)[torch.arange(len(code)), code].numpy()
+        bonus = info_weight * (log_q + (np.log(n_codes) if config.info_reward == "mi" else 0.0))
         if config.absorbing:  # an absorbed step looks the same under every code: nothing to tell apart
             bonus[absorbed(obs[:, :task_dim])] = 0.0
         return bonus
