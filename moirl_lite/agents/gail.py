@@ -94,7 +94,7 @@ class GAILConfig:
     gamma: float = 0.99
     reward: str = "positive"  # Ho & Ermon's −log(1 − D); "logit": log D − log(1 − D)
     info_weight: float = 1.0  # InfoGAIL's λ₁ on log Q(c | s, a) (the paper's Table 12)
-    info_reward: str = "log_q"  # "log_q": λ₁ log Q(c|s,a) (≤ 0); "mi": λ₁ (log Q(c|s,a) + log n), the bound's H(c) per step
+    info_reward: str = "log_q"  # λ₁ log Q(c|s,a) (≤ 0), or "mi": λ₁ (log Q(c|s,a) + log n), H(c) added per step
     label_weight: float = 4.0  # Ess-InfoGAIL: Q's cross-entropy on the annotated demonstrations (our reading of λ₂)
     entropy_weight: float = 3.0  # Ess-InfoGAIL: Q's mean entropy on the expert pairs (our reading of λ₃)
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
@@ -311,7 +311,10 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     collapse of the paper's Figure 1c; with "logit" and rollouts of 1 000, 4 of 4 runs (seeds 0 to 3) gave each
     expert its own code (NMI 1.0; seed 0 is a test). At 8 k steps seed 1 had not yet separated. Before
     :data:`MIN_STD`, with "positive", both DST codes ended on the 0.7 treasure. Q's learning rate is the paper's
-    0.01. ``callback`` and ``resume`` are :func:`train_gail`'s; ``train --algo infogail`` runs it by the learners'
+    0.01. With ``config.info_reward="mi"`` the bonus is λ₁(log Q(c | s, a) + log n), the bound's H(c) spread over
+    the steps: zero while Q cannot tell the codes apart, where λ₁ log Q alone makes every live step cost λ₁ log n
+    and an absorbed one nothing, so the shortest path is cheapest (Chapter 5 measures both on continuous DST).
+    ``callback`` and ``resume`` are :func:`train_gail`'s; ``train --algo infogail`` runs it by the learners'
     protocol (:func:`moirl_lite.experiment.learn_infogail`).
     """
     limit = config.time_limit if config.absorbing else None
