@@ -91,6 +91,12 @@ def _load_demos(path, env_id: str):
     return Demonstrations.load(path, env_id=env_id, **_spaces(env_id))
 
 
+def _check_objectives(preferences, demos, env_id: str) -> None:
+    """One-line refusal of preferences whose length is not the demonstrations' number of objectives."""
+    if len(preferences[0]) != demos.reward_dim:
+        raise ValueError(f"--preferences have {len(preferences[0])} objectives; {env_id} has {demos.reward_dim}.")
+
+
 def _add_train_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="JSON file with TrainConfig fields; flags override it")
     p.add_argument("--env-id", dest="env_id")
@@ -193,9 +199,7 @@ def cmd_train_gail(args) -> dict:
         raise ValueError(f"--algo {args.algo} learns from the demonstrations as they are: use --regime as-is.")
     all_demos = _load_demos(args.demos, block["env_id"])
     demos = annotation.apply_regime(all_demos, args.regime, config.seed)
-    if len(block["preferences"][0]) != demos.reward_dim:
-        raise ValueError(f"--preferences have {len(block['preferences'][0])} objectives; {block['env_id']} has "
-                         f"{demos.reward_dim}.")
+    _check_objectives(block["preferences"], demos, block["env_id"])
     if args.algo != "gail":
         try:  # every demonstration's expert is one of the preferences, and (Ess) every preference has a label
             demos.preference_index(block["preferences"], "preference")
@@ -275,9 +279,7 @@ def cmd_train(args) -> dict:
 
     config, true_prefs = _learner_config(args)
     all_demos = _load_demos(args.demos, config.env_id)
-    if len(true_prefs[0]) != all_demos.reward_dim:
-        raise ValueError(f"--preferences have {len(true_prefs[0])} objectives; {config.env_id} has "
-                         f"{all_demos.reward_dim}.")
+    _check_objectives(true_prefs, all_demos, config.env_id)
     demos = annotation.apply_regime(all_demos, args.regime, config.seed)
     if config.algo not in SINGLE_PREFERENCE and demos.annotated.any():  # every label a learner reads must be a training preference
         try:

@@ -225,18 +225,31 @@ def learn_infogail(config, env_id: str, preferences, demos: Demonstrations, run_
     return out
 
 
-def match_codes(ppo, env_id: str, preferences, random, expert, episodes: int, seed: int = 10_000) -> list[int]:
-    """The latent code each preference is played with: of all one-to-one assignments of InfoGAIL's codes to
-    ``preferences``, the one with the highest mean normalized return, each code's episodes scalarized by the
-    preference it is given. The paper leaves InfoGAIL out of its Table 2 because its codes have no fixed
-    preference; this is the assignment most favourable to it."""
+def code_rollouts(ppo, env_id: str, preferences, episodes: int, seed: int = 10_000) -> list:
+    """Each latent code of an InfoGAIL learner (one per preference) played for ``episodes`` evaluation episodes
+    with its mean action, as :class:`~moirl_lite.evaluate.Rollouts`. The policy does not read ω, so one set of
+    episodes per code serves every preference it may be given (:func:`as_played`)."""
     from .agents.gail import ppo_policy
 
     n = len(preferences)
-    returns = [summarize(evaluate(ppo_policy(ppo, c, n), env_id, preferences[:1], episodes, seed))["vector_return"][0]
-               for c in range(n)]
-    score = np.array([[normalized_scores([np.dot(returns[c], w)], [random[j]], [expert[j]])[0]
-                       for j, w in enumerate(preferences)] for c in range(n)])  # [code, preference]
+    return [evaluate(ppo_policy(ppo, c, n), env_id, preferences[:1], episodes, seed)[0] for c in range(n)]
+
+
+def as_played(rolls: list, preferences, codes) -> list:
+    """The episodes of :func:`code_rollouts` as :func:`~moirl_lite.evaluate.evaluate` returns them for a policy
+    that plays preference j with code ``codes[j]``."""
+    import dataclasses
+
+    return [dataclasses.replace(rolls[c], preference=np.asarray(w, dtype=float)) for w, c in zip(preferences, codes)]
+
+
+def match_codes(rolls: list, preferences, random, expert) -> list[int]:
+    """The latent code each preference is played with: of all one-to-one assignments of InfoGAIL's codes to
+    ``preferences``, the one with the highest mean normalized return, each code's episodes (``rolls``, from
+    :func:`code_rollouts`) scalarized by the preference it is given. The paper leaves InfoGAIL out of its Table 2
+    because its codes have no fixed preference; this is the assignment most favourable to it."""
+    score = np.array([[normalized_scores([np.dot(r.mean_vector_return, w)], [random[j]], [expert[j]])[0]
+                       for j, w in enumerate(preferences)] for r in rolls])  # [code, preference]
     return best_assignment(score)
 
 
@@ -266,7 +279,6 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     codes = kind != "gail"
     random, expert = random_scores(env_id, W), expert_scores(demos, W)
     fixed = list(range(len(W))) if kind == "ess_infogail" else None  # Ess-InfoGAIL's code j is preference j
-    match = lambda ppo: fixed or match_codes(ppo, env_id, W, random, expert, config.eval_episodes)
     ckpt = Path(run_dir) / "checkpoint.pt" if run_dir else None
     run = {"history": [], "losses": [], "elapsed": 0.0,
            "best": {"step": None, "score": -math.inf, "policy": None, "codes": None}}
@@ -290,12 +302,15 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     def after_round(step, ppo, disc, info, snapshot):
         run["losses"].append([step, info])
         if crossed(config.eval_every, step):
-            matched = match(ppo) if codes else None
-            row = {"step": step, **summarize(evaluate(policy(ppo, matched), env_id, W, config.eval_episodes))}
-            row.update({"codes": matched} if codes else {})
+            if codes:  # the matching's episodes are the evaluation's: the policy does not read ω
+                rolls = code_rollouts(ppo, env_id, W, config.eval_episodes)
+                matched = fixed or match_codes(rolls, W, random, expert)
+                rolls = as_played(rolls, W, matched)
+            else:
+                matched, rolls = None, evaluate(ppo_policy(ppo), env_id, W, config.eval_episodes)
+            row = {"step": step, **summarize(rolls), **({"codes": matched} if codes else {})}
             run["history"].append(row)
-            scalar = [float(np.dot(r, w)) for r, w in zip(row["vector_return"], W)]
-            score = float(np.mean(normalized_scores(scalar, random, expert)))
+            score = float(np.mean(normalized_scores(row["scalar_return"], random, expert)))
             if score > run["best"]["score"]:
                 run["best"] = {"step": step, "score": score, "policy": copy.deepcopy(ppo.policy.state_dict()),
                                "codes": matched}
@@ -315,7 +330,8 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     if run["best"]["policy"] is not None:
         best.load_state_dict(run["best"]["policy"])
     best_codes = run["best"]["codes"]
-    final_codes = match(ppo) if codes else None
+    final_codes = None if not codes else fixed or match_codes(
+        code_rollouts(ppo, env_id, W, config.eval_episodes), W, random, expert)
     scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random,
                                                          keep_paths=codes, **seed)  # InfoGAIL: Figure 1c's paths
     with_codes = lambda block, c: {**block, "codes": c} if codes else block

@@ -104,11 +104,8 @@ def test_gail_follows_an_expert_whose_sideways_action_never_varies():
     assert rolls.vector_returns[:, 0].mean() > 0.5, rolls.vector_returns[:, 0]
 
 
-def test_infogail_gives_each_of_two_well_separated_experts_its_own_code():
-    """Correctness before comparison (issue 26): on tests/two_ways.py, two noisy experts that leave the start in
-    opposite directions, InfoGAIL's two codes go one each way (NMI of code against direction >= 0.9), seed 0,
-    16 k steps. With the discriminator's "logit" reward this held on 4 of 4 seeds; with the "positive" one,
-    on 1 of 4 (both codes went one way, apart only by speed)."""
+def two_way_demos(episodes: int):
+    """Two noisy experts of tests/two_ways.py that leave the start in opposite directions, seeded."""
     two_ways.register()
     noise = np.random.default_rng(0)
 
@@ -116,8 +113,16 @@ def test_infogail_gives_each_of_two_well_separated_experts_its_own_code():
         forward = (1.0 if w[0] > 0.5 else -1.0) * 0.8 + noise.normal(0, 0.2)
         return np.clip([forward, noise.normal(0, 0.3)], -1, 1).astype(np.float32)
 
-    demos = concatenate(*[collect_demonstrations(expert, two_ways.ENV_ID, w, episodes=5, seed=i)
-                          for i, w in enumerate(two_ways.PREFS)])
+    return concatenate(*[collect_demonstrations(expert, two_ways.ENV_ID, w, episodes=episodes, seed=i)
+                         for i, w in enumerate(two_ways.PREFS)])
+
+
+def test_infogail_gives_each_of_two_well_separated_experts_its_own_code():
+    """Correctness before comparison (issue 26): on tests/two_ways.py, two noisy experts that leave the start in
+    opposite directions, InfoGAIL's two codes go one each way (NMI of code against direction >= 0.9), seed 0,
+    16 k steps. With the discriminator's "logit" reward this held on 4 of 4 seeds; with the "positive" one,
+    on 1 of 4 (both codes went one way, apart only by speed)."""
+    demos = two_way_demos(episodes=5)
     config = GAILConfig(steps=16_000, rollout=1000, absorbing=False, time_limit=20, seed=0, reward="logit")
     ppo, _, _ = train_infogail(two_ways.ENV_ID, two_ways.PREFS, demos, config, info_weight=1.0)
     codes, sides = [], []
@@ -135,15 +140,7 @@ def test_ess_infogail_ties_each_code_to_the_preference_of_its_labelled_demonstra
     from moirl_lite import annotation
     from moirl_lite.agents.gail import train_ess_infogail
 
-    two_ways.register()
-    noise = np.random.default_rng(0)
-
-    def expert(obs, w):
-        forward = (1.0 if w[0] > 0.5 else -1.0) * 0.8 + noise.normal(0, 0.2)
-        return np.clip([forward, noise.normal(0, 0.3)], -1, 1).astype(np.float32)
-
-    demos = concatenate(*[collect_demonstrations(expert, two_ways.ENV_ID, w, episodes=10, seed=i)
-                          for i, w in enumerate(two_ways.PREFS)])
+    demos = two_way_demos(episodes=10)
     low = annotation.apply_regime(demos, "low", 0)
     config = GAILConfig(steps=8_000, rollout=1000, absorbing=False, time_limit=20, seed=0, reward="logit")
     ppo, _, _ = train_ess_infogail(two_ways.ENV_ID, two_ways.PREFS, low, config)

@@ -294,7 +294,7 @@ def train_gail(env_id: str, preference, demos, config: GAILConfig = GAILConfig()
 
 
 def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(),
-                   info_weight: float = 1.0, callback=None, resume=None):
+                   info_weight: float = 1.0, callback=None, resume=None, labelled=None):
     """InfoGAIL (Li et al. 2017): GAIL on every preference's demonstrations at once, unlabelled, with a latent
     code c of one value per preference (:class:`LatentCode`) and a posterior Q(c | s, a) (:class:`Posterior`).
     The policy's reward adds λ₁ log Q(c | s, a), the variational lower bound of the mutual information
@@ -315,13 +315,13 @@ def train_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILCon
     the steps: zero while Q cannot tell the codes apart, where λ₁ log Q alone makes every live step cost λ₁ log n
     and an absorbed one nothing, so the shortest path is cheapest (Chapter 5 measures both on continuous DST).
     ``callback`` and ``resume`` are :func:`train_gail`'s; ``train --algo infogail`` runs it by the learners'
-    protocol (:func:`moirl_lite.experiment.learn_infogail`).
+    protocol (:func:`moirl_lite.experiment.learn_infogail`); ``labelled`` makes it :func:`train_ess_infogail`.
     """
     limit = config.time_limit if config.absorbing else None
     pairs = [expert_pairs(demos, w, limit) for w in np.atleast_2d(preferences)]
     e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
     return _adversarial(env_id, np.atleast_2d(preferences)[0], e_obs, e_act, config, len(pairs), info_weight,
-                        callback, resume)
+                        callback, resume, labelled)
 
 
 def train_ess_infogail(env_id: str, preferences, demos, config: GAILConfig = GAILConfig(), callback=None,
@@ -336,12 +336,8 @@ def train_ess_infogail(env_id: str, preferences, demos, config: GAILConfig = GAI
     drawn uniformly (Fu et al. estimate the code prior, for imbalanced data; our regimes but one are balanced),
     one-hot (their Gumbel-softmax at τ = 0.1 is nearly that), and without their continuous skill variable.
     ``demos`` must have at least one annotated trajectory per preference (``annotation.apply_regime``)."""
-    W = np.atleast_2d(preferences)
-    limit = config.time_limit if config.absorbing else None
-    pairs = [expert_pairs(demos, w, limit) for w in W]
-    e_obs, e_act = (np.concatenate([p[k] for p in pairs]) for k in (0, 1))
-    labelled = labelled_pairs(demos, W, limit)
-    return _adversarial(env_id, W[0], e_obs, e_act, config, len(W), config.info_weight, callback, resume, labelled)
+    labelled = labelled_pairs(demos, np.atleast_2d(preferences), config.time_limit if config.absorbing else None)
+    return train_infogail(env_id, preferences, demos, config, config.info_weight, callback, resume, labelled)
 
 
 def labelled_pairs(demos, preferences, time_limit: int | None = None):
