@@ -96,9 +96,9 @@ def profile(update, repeats: int, rate: float) -> dict:
 
 
 def measure(repeats: int) -> dict:
-    import moirl_lite  # noqa: F401  (numerics mode before the first matrix product)
     import torch
 
+    import moirl_lite  # noqa: F401  (numerics mode before the first matrix product)
     from moirl_lite.agents import MOIQ, SAC
     from moirl_lite.config import tune_allocator
 

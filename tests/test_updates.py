@@ -59,6 +59,29 @@ def test_sac_update_equals_its_equations_by_hand():
         torch.testing.assert_close(t_new, torch.lerp(t_old, c_new, 0.3))
 
 
+def test_sac_update_does_only_the_arithmetic_it_needs():
+    """FLOPs of one SAC update, counted by torch, equal the count by hand: no product beyond those the
+    equations need (the actor step takes no critic weight gradients; the first layers' inputs need none).
+    Chapter 0's profile (benchmarks/bench_profile.py) reads the same count."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    obs, act, d, h, rows = 5, 2, 2, 16, 32
+    layer = lambda n_in, n_out: 2 * n_in * n_out  # FLOPs per row of one linear layer
+    actor = layer(obs + d, h) + layer(h, h) + layer(h, 2 * act)  # a forward pass; its weight gradients cost as much
+    head = layer(obs + act + d, h) + layer(h, h) + layer(h, d)
+    back = lambda n_out: layer(h, h) + layer(h, n_out)  # the gradients of layers 2 and 3's inputs
+    target = actor + 2 * head  # ã′ ~ π(·|s′) and both target heads, no gradients
+    critic_step = 2 * (head + head + back(d))  # both heads: forward, weight gradients, inner input gradients
+    # ∂Q/∂ã through both frozen heads down to their input ã, then π's weight gradients and inner input gradients
+    actor_step = actor + 2 * (head + back(d) + layer(obs + act + d, h)) + actor + back(2 * act)
+    sac = SAC(obs, act, PREFS[:1], hidden=(h, h))
+    batch = tiny_batch(rows, obs, act, done=())
+    batch.pref.zero_()
+    with FlopCounterMode(display=False) as flops:
+        sac.update(batch)
+    assert flops.get_total_flops() == rows * (target + critic_step + actor_step)
+
+
 def test_moiq_losses_equal_eq_8_and_9_by_hand():
     """One preference, no absorbing state, the 'value' variant: r = Q(s,a) − γ(1 − done)V̄(s′), and
     −Eq. 8 = −E_expert[ωᵀr] + E_μ[ωᵀ(V(s) − γ(1 − done)V̄(s′))] + 1/(4α_reg)·E_μ[(ωᵀr)²]; Eq. 9's actor loss is
