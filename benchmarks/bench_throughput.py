@@ -42,6 +42,8 @@ IMPLEMENTATIONS = {  # name -> (module it needs, what it is)
     "ours MOIQ 128": ("torch", "moirl_lite.train(algo='moiq'), 3 preferences, 128×128"),
     "ours MOIQ 256": ("torch", "moirl_lite.train(algo='moiq'), 3 preferences, 256×256"),
     "ours GAIL": ("stable_baselines3", "moirl_lite.agents.gail.train_gail (SB3 PPO, 100×100), one preference"),
+    "ours InfoGAIL": ("stable_baselines3", "moirl_lite.agents.gail.train_infogail (SB3 PPO, 100×100), 3 codes"),
+    "ours Ess-InfoGAIL": ("stable_baselines3", "moirl_lite.agents.gail.train_ess_infogail, 3 codes, low annotation"),
     "ours GAIL-SAC": ("torch", "moirl_lite.train(algo='gail_sac'), configs/mujoco/gail_sac.json, one preference"),
 }
 
@@ -105,25 +107,33 @@ def run_stable_baselines(name: str, steps: int) -> float:
     return time.perf_counter() - start
 
 
-def run_gail(steps: int) -> tuple[float, int]:
-    """GAIL on [0.9, 0.1]'s demonstrations, rollouts of 2 048 steps; returns the seconds and the steps taken
-    (``steps`` rounded up to whole rollouts)."""
+def run_gail(name: str, steps: int) -> tuple[float, int]:
+    """GAIL on [0.9, 0.1]'s demonstrations, or InfoGAIL / Ess-InfoGAIL (low annotation) on all three
+    preferences', rollouts of 2 048 steps; returns the seconds and the steps taken (``steps`` rounded up to
+    whole rollouts)."""
     import moirl_lite  # noqa: F401
     import torch
 
-    from moirl_lite.agents.gail import GAILConfig, train_gail
+    from moirl_lite.agents.gail import GAILConfig, train_ess_infogail, train_gail, train_infogail
+    from moirl_lite.annotation import apply_regime
     from moirl_lite.demos import Demonstrations
 
     torch.set_num_threads(1)
     demos = Demonstrations.load(ROOT / "data/mujoco/halfcheetah/demos.npz")
+    config = GAILConfig(steps=steps, rollout=2048, time_limit=1000)
     start = time.perf_counter()
-    ppo, _ = train_gail(ENV_ID, PREFS[0], demos, GAILConfig(steps=steps, rollout=2048, time_limit=1000))
+    if name == "ours GAIL":
+        ppo, _ = train_gail(ENV_ID, PREFS[0], demos, config)
+    elif name == "ours InfoGAIL":
+        ppo = train_infogail(ENV_ID, PREFS, demos, config)[0]
+    else:
+        ppo = train_ess_infogail(ENV_ID, PREFS, apply_regime(demos, "low"), config)[0]
     return time.perf_counter() - start, ppo.num_timesteps
 
 
 def child(name: str, steps: int) -> None:
-    if name == "ours GAIL":
-        seconds, steps = run_gail(steps)
+    if "GAIL" in name and name != "ours GAIL-SAC":
+        seconds, steps = run_gail(name, steps)
     else:
         seconds = run_ours(name, steps) if name.startswith("ours") else run_stable_baselines(name, steps)
     print(json.dumps({"seconds": seconds, "steps": steps}))
