@@ -12,6 +12,7 @@ import numpy as np
 import torch
 
 from .demos import Demonstrations, collect_demonstrations
+from .envs.continuous_dst import ENV_ID as DST_ID
 from .envs.preference import make_env, reward_dim
 from .evaluate import actor_policy, evaluate, normalized_scores, random_policy, summarize, transfer
 from .nets import save_actor
@@ -332,8 +333,9 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     best_codes = run["best"]["codes"]
     final_codes = None if not codes else fixed or match_codes(
         code_rollouts(ppo, env_id, W, config.eval_episodes), W, random, expert)
+    paths = codes and env_id == DST_ID  # Figure 1c's paths; a robot's would be megabytes per results file
     scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random,
-                                                         keep_paths=codes, **seed)  # InfoGAIL: Figure 1c's paths
+                                                         keep_paths=paths, **seed)
     with_codes = lambda block, c: {**block, "codes": c} if codes else block
     step = run["best"]["step"]
     out = {"algo": kind,

@@ -228,7 +228,8 @@ def test_train_infogail_on_the_command_line_records_its_codes_and_both_nmi_proto
     assert res["annotated"] == (3 if regime == "low" else 30)
     for block in (*res["history"], res["best"], res["test"], res["final"]):
         assert sorted(block["codes"]) == [0, 1, 2] and (algo == "infogail" or block["codes"] == [0, 1, 2])
-        assert len(block.get("paths", [])) in (0, 3)
+    assert not any("paths" in h for h in res["history"])
+    assert all(len(res[b]["paths"]) == 3 for b in ("best", "test", "final"))  # DST keeps Figure 1c's paths
     assert len(res["test"]["normalized_return"]) == 3
     assert set(res["disentanglement"]) == {"mean action", "sampled"}
     assert all(0.0 <= d["nmi"] <= 1.0 and d["episodes"] == 3 for d in res["disentanglement"].values())
