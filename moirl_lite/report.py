@@ -28,6 +28,14 @@ PAPER_TABLE6 = {
 #: Table 1 (NMI, ENT) and Table 2 (normalized return per preference) of MOIQ-PA, low annotation.
 PAPER_TABLE1 = {"dst": (0.98, 0.03), "halfcheetah": (0.48, 0.37), "walker": (0.97, 0.02), "hopper": (1.0, 0.0)}
 PAPER_TABLE2 = {"halfcheetah": [0.74, 0.99, 0.86], "walker": [1.04, 0.93, 0.87], "hopper": [0.66, 1.02, 0.85]}
+PAPER_LATENT = {  # Table 1's InfoGAIL and Ess-InfoGAIL cells (NMI, ENT) and Table 2's Ess-InfoGAIL row, per robot
+    "halfcheetah": {"InfoGAIL": "NMI 0.34 ± 0.23, ENT 0.57 ± 0.16; not in Table 2",
+                    "Ess-InfoGAIL (low)": "NMI 0.33 ± 0.28, ENT 0.34 ± 0.10; 0.02, 0.01, −0.09"},
+    "walker": {"InfoGAIL": "NMI 0.36 ± 0.27, ENT 0.37 ± 0.07; not in Table 2",
+               "Ess-InfoGAIL (low)": "NMI 0.38 ± 0.34, ENT 0.33 ± 0.12; 0.02, 0.00, 0.39"},
+    "hopper": {"InfoGAIL": "NMI 0.97 ± 0.04, ENT 0.02 ± 0.04; not in Table 2",
+               "Ess-InfoGAIL (low)": "NMI 0.80 ± 0.18, ENT 0.19 ± 0.19; Table 2's row is missing from our copy"},
+}
 TITLE = {"halfcheetah": "Mo-HalfCheetah", "walker": "Mo-Walker", "ant": "Mo-Ant", "hopper": "Mo-Hopper",
          "humanoid": "Mo-Humanoid"}
 
