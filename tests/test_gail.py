@@ -72,15 +72,35 @@ def test_the_two_rewards_are_softplus_and_the_logit_of_one_discriminator():
     np.testing.assert_allclose(disc.reward(obs, act, "positive"), np.log1p(np.exp(logit)), rtol=1e-5)
 
 
-def test_gail_recovers_a_single_expert_of_continuous_dst():
+@pytest.mark.parametrize("obs_norm", ["none", "demos"])
+def test_gail_recovers_a_single_expert_of_continuous_dst(obs_norm):
     """Correctness before comparison: GAIL imitates the [0.5, 0.5] expert (treasure 14.0 in 7 steps) with
-    normalized return >= 0.9 on held-out episodes, seed 0, 32 k environment steps (about 35 s)."""
+    normalized return >= 0.9 on held-out episodes, seed 0, 32 k environment steps (about 35 s), with PPO's
+    inputs as they are and standardized by the demonstrations (the robots' setting)."""
     demos = Demonstrations.load(DEMOS, env_id=ENV_ID)
     w = [0.5, 0.5]
-    ppo, _ = train_gail(ENV_ID, w, demos, GAILConfig(steps=32_768, rollout=1024, seed=0))
+    ppo, _ = train_gail(ENV_ID, w, demos, GAILConfig(steps=32_768, rollout=1024, seed=0, obs_norm=obs_norm))
     rolls = evaluate(ppo_policy(ppo), ENV_ID, [w], episodes=10)[0]
     score = normalized_scores([rolls.scalar_returns.mean()], random_scores(ENV_ID, [w]), expert_scores(demos, [w]))
     assert score[0] >= 0.9, (score, rolls.vector_returns.mean(0))
+
+
+def test_ppo_can_read_its_inputs_standardized_by_the_experts_states():
+    """obs_norm="demos": the policy's first map sends the experts' mean live state to 0 and their spread to 1
+    (at least MIN_STD), and leaves the absorbing flag and InfoGAIL's code as they are."""
+    from moirl_lite.agents.gail import _adversarial, absorbed
+
+    demos = Demonstrations.load(DEMOS, env_id=ENV_ID)
+    config = GAILConfig(steps=64, rollout=64, disc_epochs=1, obs_norm="demos")
+    e_obs, e_act = expert_pairs(demos, [0.9, 0.1], config.time_limit)
+    ppo = _adversarial(ENV_ID, [0.9, 0.1], e_obs, e_act, config, n_codes=2, info_weight=1.0)[0]
+    live = e_obs[~absorbed(e_obs)]
+    x = torch.as_tensor(np.c_[live, np.zeros((len(live), 1)), np.ones((len(live), 1))], dtype=torch.float32)
+    z = ppo.policy.features_extractor(x)
+    np.testing.assert_allclose(z[:, :2].mean(0), 0.0, atol=1e-5)
+    spread = live[:, :2].std(0)
+    np.testing.assert_allclose(z[:, :2].std(0, unbiased=False), spread / np.maximum(spread, MIN_STD), rtol=1e-4)
+    assert z[:, 2:].tolist() == x[:, 2:].tolist()  # flag 0, code one-hot [0, 1]
 
 
 def test_a_dimension_the_experts_never_vary_is_not_magnified():
@@ -258,5 +278,7 @@ def test_gail_config_refuses_unknown_and_bad_settings():
         GAILConfig(reward="wasserstein")
     with pytest.raises(ValueError, match="info_reward="):
         GAILConfig(info_reward="entropy")
+    with pytest.raises(ValueError, match="obs_norm="):
+        GAILConfig(obs_norm="running")
     with pytest.raises(ValueError, match="steps=0"):
         GAILConfig(steps=0)

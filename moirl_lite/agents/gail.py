@@ -98,6 +98,7 @@ class GAILConfig:
     label_weight: float = 4.0  # Ess-InfoGAIL: Q's cross-entropy on the annotated demonstrations (our reading of λ₂)
     entropy_weight: float = 3.0  # Ess-InfoGAIL: Q's mean entropy on the expert pairs (our reading of λ₃)
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
+    obs_norm: str = "none"  # "demos": PPO's inputs standardized by the expert pairs' states, as D's are
     time_limit: int = 100
     seed: int = 0
     eval_every: int = 8192  # environment steps between periodic evaluations (at the end of a rollout)
@@ -115,6 +116,8 @@ class GAILConfig:
             raise ValueError(f"GAILConfig reward={self.reward!r}: use 'positive' or 'logit'.")
         if self.info_reward not in ("log_q", "mi"):
             raise ValueError(f"GAILConfig info_reward={self.info_reward!r}: use 'log_q' or 'mi'.")
+        if self.obs_norm not in ("none", "demos"):
+            raise ValueError(f"GAILConfig obs_norm={self.obs_norm!r}: use 'none' or 'demos'.")
 
     @classmethod
     def from_dict(cls, values: dict, source: str = "the configuration") -> GAILConfig:
@@ -262,6 +265,26 @@ class Posterior(PairNet):
         super().__init__(obs_dim, act_dim, n_codes, hidden, mean, std)
 
 
+def standardized_inputs(mean, std):
+    """Stable-Baselines3 ``policy_kwargs`` that make PPO's networks read (s − mean) / std: SB3's PPO, unlike
+    the usual MuJoCo settings (VecNormalize), does not normalize its inputs, and a robot's velocities are
+    tens of times its joint angles. The map is fixed (the demonstrations', as for D and Q) and lives in the
+    policy's weights, so evaluation, checkpoints and resumed runs all see it."""
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    class Standardize(BaseFeaturesExtractor):
+        def __init__(self, observation_space, mean, std):
+            super().__init__(observation_space, int(np.prod(observation_space.shape)))
+            self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
+            self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32))
+
+        def forward(self, obs: torch.Tensor) -> torch.Tensor:
+            return (obs - self.mean) / self.std
+
+    return {"features_extractor_class": Standardize,
+            "features_extractor_kwargs": {"mean": list(map(float, mean)), "std": list(map(float, std))}}
+
+
 def expert_pairs(demos, preference, time_limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The (s, a) pairs of the demonstrations of one preference (GAIL learns one preference per learner).
 
@@ -396,9 +419,15 @@ def _adversarial(env_id, preference, e_obs, e_act, config: GAILConfig, n_codes: 
     venv.seed(config.seed)
     rewards = DiscriminatorReward(venv, disc, config.reward, config.absorbing, task_dim,
                                   information if n_codes else None)
+    policy_kwargs = {"net_arch": list(config.hidden)}
+    if config.obs_norm == "demos":  # the experts' live states; the absorbing flag and the code pass through
+        own, live = task_dim - int(config.absorbing), e_obs[~absorbed(e_obs)] if config.absorbing else e_obs
+        pad = task_dim - own + n_codes
+        mean, std = live[:, :own].mean(0), np.maximum(live[:, :own].std(0), MIN_STD)
+        policy_kwargs.update(standardized_inputs(np.r_[mean, np.zeros(pad)], np.r_[std, np.ones(pad)]))
     ppo = PPO("MlpPolicy", rewards, n_steps=config.rollout, learning_rate=config.policy_lr,
               ent_coef=config.ent_coef, gamma=config.gamma, seed=config.seed, verbose=0,
-              policy_kwargs={"net_arch": list(config.hidden)}, device="cpu")
+              policy_kwargs=policy_kwargs, device="cpu")
     learners = {"policy": ppo.policy, "policy_opt": ppo.policy.optimizer, "disc": disc, "disc_opt": optimizer}
     if n_codes:
         learners.update(posterior=posterior, posterior_opt=q_optimizer)
