@@ -98,7 +98,7 @@ class GAILConfig:
     label_weight: float = 4.0  # Ess-InfoGAIL: Q's cross-entropy on the annotated demonstrations (our reading of λ₂)
     entropy_weight: float = 3.0  # Ess-InfoGAIL: Q's mean entropy on the expert pairs (our reading of λ₃)
     absorbing: bool = True  # episodes run to the time limit through an absorbing state (DAC)
-    obs_norm: str = "none"  # "demos": PPO's inputs standardized by the expert pairs' states, as D's are
+    obs_norm: str = "none"  # "demos": PPO reads (s − mean)/std of the experts' live states (standardized_inputs)
     time_limit: int = 100
     seed: int = 0
     eval_every: int = 8192  # environment steps between periodic evaluations (at the end of a rollout)
