@@ -295,9 +295,10 @@ def cmd_train(args) -> dict:
                                    test_episodes=args.test_episodes, expert_demos=all_demos)
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
     best = best_network(result)  # what the results' "best" scores and sweep describe
-    if args.disentangle:  # Table 1: NMI/ENT of the best network's sampled episodes, classified by a net fitted to all demos
-        out["disentanglement"] = actor_disentanglement(best, all_demos, config.preferences, true_prefs,
-                                                       args.disentangle, seed=config.seed)
+    if args.disentangle:  # Table 1: NMI/ENT of the best network's episodes, classified by a net fitted to all demos
+        nmi_of = lambda mean: actor_disentanglement(best, all_demos, config.preferences, true_prefs, args.disentangle,
+                                                    seed=config.seed, deterministic=mean)
+        out["disentanglement"] = {**nmi_of(False), "mean action": nmi_of(True)}  # sampled, and Chapter 5's other
     if args.actor_out:
         save_actor(best, args.actor_out, actor_meta(config))
         out["actor_weights"] = weights_digest(best)  # which network the file holds (moirl_lite.replay)

@@ -111,11 +111,13 @@ def test_moiq_pa_noisy_regime_is_scored_against_the_true_experts(tmp_path):
     run(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
           "--true-preferences", true, "--results", str(tmp_path / "again.json")])
     again = read_results(tmp_path / "again.json")["results"]["disentanglement"]
-    assert again == res["disentanglement"] and again["policy"] == "sampled"
+    sampled = {k: v for k, v in res["disentanglement"].items() if k != "mean action"}
+    assert again == sampled and again["policy"] == "sampled"
     run(["disentangle", "--actor", str(tmp_path / "pa.pt"), "--demos", str(tmp_path / "d.npz"), "--episodes", "3",
           "--true-preferences", true, "--policy", "mean", "--results", str(tmp_path / "mean.json")])
     mean = read_results(tmp_path / "mean.json")
     assert mean["provenance"]["config"]["preferences"] == [[0.8, 0.2], [0.4, 0.6], [0.2, 0.8]]
+    assert mean["results"]["disentanglement"] == res["disentanglement"]["mean action"]  # train records both
     C = np.asarray(mean["results"]["disentanglement"]["confusion"])
     assert C.sum() == 9 and ((C > 0).sum(1) == 1).all()  # fixed start, mean action: one episode thrice
     with pytest.raises(ValueError, match="true-preferences"):
