@@ -286,7 +286,7 @@ def cmd_train(args) -> dict:
             demos.select(np.flatnonzero(demos.annotated)).preference_index(config.preferences, "label")
         except ValueError as err:
             raise ValueError(f"--demos {args.demos}: {err}") from None
-    from .experiment import actor_disentanglement, actor_meta, best_network, learn_from_demos
+    from .experiment import actor_disentanglement, actor_meta, best_network, learn_from_demos, train_classifier
     from .nets import save_actor
     from .replay import weights_digest
 
@@ -296,8 +296,9 @@ def cmd_train(args) -> dict:
     out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
     best = best_network(result)  # what the results' "best" scores and sweep describe
     if args.disentangle:  # Table 1: NMI/ENT of the best network's episodes, classified by a net fitted to all demos
+        classifier = train_classifier(all_demos, true_prefs, seed=config.seed)  # seeded: one serves both protocols
         nmi_of = lambda mean: actor_disentanglement(best, all_demos, config.preferences, true_prefs, args.disentangle,
-                                                    seed=config.seed, deterministic=mean)
+                                                    seed=config.seed, deterministic=mean, classifier=classifier)
         out["disentanglement"] = {**nmi_of(False), "mean action": nmi_of(True)}  # sampled, and Chapter 5's other
     if args.actor_out:
         save_actor(best, args.actor_out, actor_meta(config))

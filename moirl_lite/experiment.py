@@ -300,21 +300,24 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     def crossed(every: int, step: int) -> bool:  # this round passed a multiple of `every`, or ended the run
         return step // every > (step - config.rollout) // every or step >= config.steps
 
+    def matched(ppo):  # each code's evaluation episodes, and the code each preference is played with
+        rolls = code_rollouts(ppo, env_id, W, config.eval_episodes)
+        return rolls, fixed or match_codes(rolls, W, random, expert)
+
     def after_round(step, ppo, disc, info, snapshot):
         run["losses"].append([step, info])
         if crossed(config.eval_every, step):
             if codes:  # the matching's episodes are the evaluation's: the policy does not read ω
-                rolls = code_rollouts(ppo, env_id, W, config.eval_episodes)
-                matched = fixed or match_codes(rolls, W, random, expert)
-                rolls = as_played(rolls, W, matched)
+                rolls, played = matched(ppo)
+                rolls = as_played(rolls, W, played)
             else:
-                matched, rolls = None, evaluate(ppo_policy(ppo), env_id, W, config.eval_episodes)
-            row = {"step": step, **summarize(rolls), **({"codes": matched} if codes else {})}
+                played, rolls = None, evaluate(ppo_policy(ppo), env_id, W, config.eval_episodes)
+            row = {"step": step, **summarize(rolls), **({"codes": played} if codes else {})}
             run["history"].append(row)
             score = float(np.mean(normalized_scores(row["scalar_return"], random, expert)))
             if score > run["best"]["score"]:
                 run["best"] = {"step": step, "score": score, "policy": copy.deepcopy(ppo.policy.state_dict()),
-                               "codes": matched}
+                               "codes": played}
         if ckpt is not None and crossed(config.checkpoint_every, step):
             run["elapsed"] = time.perf_counter() - start
             ckpt.parent.mkdir(parents=True, exist_ok=True)
@@ -331,8 +334,7 @@ def _learn_adversarial(config, env_id: str, W, demos: Demonstrations, run_dir, t
     if run["best"]["policy"] is not None:
         best.load_state_dict(run["best"]["policy"])
     best_codes = run["best"]["codes"]
-    final_codes = None if not codes else fixed or match_codes(
-        code_rollouts(ppo, env_id, W, config.eval_episodes), W, random, expert)
+    final_codes = matched(ppo)[1] if codes else None
     paths = codes and env_id == DST_ID  # Figure 1c's paths; a robot's would be megabytes per results file
     scores = lambda p, c, episodes, **seed: score_policy(policy(p, c), env_id, W, demos, episodes, random,
                                                          keep_paths=paths, **seed)
@@ -409,7 +411,7 @@ def disentanglement(policy, classifier, env_id: str, preferences, episodes: int 
 
 
 def actor_disentanglement(actor, demos: Demonstrations, preferences, true_preferences=None, episodes: int = 100,
-                          seed: int = 0, deterministic: bool = False) -> dict:
+                          seed: int = 0, deterministic: bool = False, classifier=None) -> dict:
     """Table 1 for a trained actor: fit the evaluation classifier to *all* of ``demos`` with their true
     preferences (:func:`train_classifier`, seeded by ``seed``), then :func:`disentanglement` of the actor's
     episodes under ``preferences`` (the labels it was trained with: Table 4's wrong ones under ``noisy``).
@@ -417,9 +419,12 @@ def actor_disentanglement(actor, demos: Demonstrations, preferences, true_prefer
     ``deterministic=False`` samples the stochastic policy (torch seeded by ``seed``, so a call repeats);
     ``True`` plays its mean action, the policy that our ``best`` scores (Table 2) are measured with. On a
     world with a fixed start, such as continuous DST, the mean action plays one episode per preference, so
-    NMI then asks only whether the preferences' paths are classified as their own experts'. Chapter 5.
+    NMI then asks only whether the preferences' paths are classified as their own experts'. ``classifier``: one
+    this function made before with the same arguments (it is seeded, so both protocols can share it). Chapter 5.
     """
-    classifier = train_classifier(demos, preferences if true_preferences is None else true_preferences, seed=seed)
+    if classifier is None:
+        classifier = train_classifier(demos, preferences if true_preferences is None else true_preferences,
+                                      seed=seed)
     torch.manual_seed(seed)
     out = disentanglement(actor_policy(actor, deterministic=deterministic), classifier, demos.env_id, preferences,
                           episodes=episodes)
