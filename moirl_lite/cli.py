@@ -413,6 +413,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-sweep", action="store_true")
     p.add_argument("--test-episodes", dest="test_episodes", type=int, default=10,
                    help="held-out episodes per preference that test the best network (results' 'test')")
+    p.add_argument("--select-episodes", dest="select_episodes", type=int,
+                   help="choose the best network among the 5 best periodic evaluations by this many validation "
+                   "episodes per preference (default 0: the best periodic evaluation's network)")
     p.add_argument("--regime", default="as-is", help="annotation regime: as-is, full, low, one-percent, noisy or "
                    "imbalanced:x,y,z (Chapter 5), demos:k or demos:k/n (the first k per preference, all labelled; "
                    "every n-th step)")

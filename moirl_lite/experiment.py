@@ -23,6 +23,9 @@ from .train import TrainConfig, TrainResult, train
 #: transfer sweeps 20 000 onwards, training episodes draw theirs from the run's generator).
 TEST_SEED = 30_000
 
+#: Reset seeds of the validation episodes that re-score a run's shortlist (:func:`select_network`).
+VALIDATION_SEED = 40_000
+
 #: Reference points for the hypervolume of each environment's transfer sweep (Tables 3, 6). DST: no
 #: treasure and 25 steps (Chapter 4). MuJoCo (Chapter 6): no progress and the largest control cost a
 #: 1 000-step episode can pay, −act_dim per step (a sweep point that does worse adds no volume).
@@ -142,6 +145,30 @@ def best_network(result: TrainResult):
     return actor
 
 
+def select_network(result: TrainResult, mean_score, episodes: int) -> tuple[TrainResult, dict]:
+    """Re-score the run's shortlist, its few best periodic evaluations (:data:`~moirl_lite.train.SHORTLIST`), on
+    ``episodes`` validation episodes per preference (reset seeds from :data:`VALIDATION_SEED`), and keep the best.
+
+    A periodic evaluation of 3 episodes on a robot that can fall rewards luck: a network that falls in one
+    episode of three is chosen as often as one that never falls, and its held-out score then drops (Chapter 6).
+    ``mean_score(actor, episodes, seed) -> float`` is the mean normalized return. Returns the result with
+    that network as its best, and what the selection measured. Validation episodes are neither the periodic
+    ones nor the held-out test's, so the test stays unbiased (Table 5's "best model", chosen more carefully).
+    """
+    import copy
+    import dataclasses
+
+    rows, actor = [], copy.deepcopy(result.agent.actor)
+    for candidate in result.shortlist:
+        actor.load_state_dict(candidate["actor"])
+        rows.append({"step": candidate["step"], "periodic": candidate["score"],
+                     "validation": float(mean_score(actor, episodes, VALIDATION_SEED))})
+    chosen = int(np.argmax([r["validation"] for r in rows]))  # the first of equals: the higher periodic score
+    picked = result.shortlist[chosen]
+    selection = {"episodes": episodes, "seed": VALIDATION_SEED, "candidates": rows, "chosen_step": picked["step"]}
+    return dataclasses.replace(result, best_step=picked["step"], best_actor=picked["actor"]), selection
+
+
 def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, progress: bool = True,
                      sweep: bool = True, sweep_episodes: int = 1, keep_paths: bool = False,
                      true_preferences=None, test_episodes: int = 10,
@@ -159,6 +186,9 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     ``expert_demos`` are the demonstrations whose mean return is the expert's score (default: ``demos``); the
     command line passes the whole file, so a learner given some of it is still measured against every one.
     ``random_episodes`` random episodes are the 0 of the normalized return (:func:`random_scores`).
+    With ``config.select_episodes`` > 0 the best network is the shortlist's best on validation episodes
+    (:func:`select_network`), and ``selection`` in the results records each candidate's two scores and the
+    held-out test of the network the periodic evaluations alone would have chosen (``periodic_best_test``).
     """
     torch.set_num_threads(1)
     scored = demos if expert_demos is None else expert_demos
@@ -171,6 +201,15 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
         return float(np.mean(normalized_scores(scores, random, expert)))
 
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
+    selection = None
+    if config.select_episodes > 0 and result.shortlist:
+        played = lambda actor, k, seed: mean_normalized(
+            score_policy(actor, config.env_id, config.preferences, scored, k, random, seed=seed))
+        periodic_best = best_network(result)
+        result, selection = select_network(result, played, config.select_episodes)
+        selection["periodic_best_test"] = score_policy(  # the other rule's choice, on the same held-out episodes
+            periodic_best, config.env_id, config.preferences, scored, test_episodes, random,
+            true_preferences=W_true.tolist(), seed=TEST_SEED)["normalized_return"]
     episodes = config.eval_episodes
     score = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, episodes, random,
                                        keep_paths, W_true.tolist())
@@ -182,7 +221,7 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
            "test": dict(test, step=result.best_step, episodes=test_episodes),
            "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time,
-           "resumed_from": result.resumed_from}
+           "resumed_from": result.resumed_from, **({"selection": selection} if selection else {})}
     if sweep:
         out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
     return result, out

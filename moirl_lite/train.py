@@ -32,10 +32,21 @@ from .envs.preference import PreferenceEnv, make_env
 from .evaluate import actor_policy, evaluate, summarize
 from .train_config import ALGOS, SINGLE_PREFERENCE, TrainConfig, TrainingDiverged  # noqa: F401  (re-exported: the config of a run lives beside its loop)
 
+#: How many of the best periodic evaluations a run keeps the actors of, for ``select_episodes`` to re-score.
+SHORTLIST = 5
+
+#: Settings that only choose among a finished run's networks: a checkpoint resumes whatever their value.
+EVALUATION_ONLY = ("select_episodes",)
+
+
+def _training_settings(settings: dict) -> dict:
+    return {k: v for k, v in settings.items() if k not in EVALUATION_ONLY}
+
+
 def _only_steps_grew(written: dict, config: TrainConfig) -> bool:
     """A checkpoint of this configuration with fewer ``steps`` can be continued (``steps`` is a budget, not a
     setting). Its replay buffer must not have wrapped, so that the longer run's buffer holds the same rows."""
-    new = config.to_dict_json()
+    written, new = _training_settings(written), _training_settings(config.to_dict_json())
     same = {k: v for k, v in written.items() if k != "steps"} == {k: v for k, v in new.items() if k != "steps"}
     return same and new["steps"] > written["steps"] and written["steps"] <= config.buffer_size
 
@@ -50,6 +61,7 @@ class TrainResult:
     resumed_from: int | None
     best_step: int | None = None  # the evaluation with the highest ``score`` (the paper's "best model")
     best_actor: dict | None = None  # that actor's state_dict
+    shortlist: list = field(default_factory=list)  # the SHORTLIST best evaluations: {"step", "score", "actor"}, best first
 
 
 def observation_bounds(config: TrainConfig, obs_space, demos: Demonstrations | None = None
@@ -209,7 +221,7 @@ class RunState:
     episode: int = 0
     history: list = field(default_factory=list)
     losses: list = field(default_factory=list)
-    best: dict = field(default_factory=lambda: {"step": None, "score": -math.inf, "actor": None})
+    shortlist: list = field(default_factory=list)  # {"step", "score", "actor"} of the best evaluations, best first
     elapsed_before: float = 0.0  # training time of earlier calls on this run_dir
     resumed_from: int | None = None
 
@@ -221,7 +233,7 @@ def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sample
         raise ValueError(f"{path} was trained on other demonstrations (another file, or another regime of "
                          "the same file); use another run_dir, or the demonstrations it was started with.")
     written = {**TrainConfig(algo=config.algo).to_dict_json(), **json.loads(state["config"])}  # keys added later
-    changed = written != config.to_dict_json()
+    changed = _training_settings(written) != _training_settings(config.to_dict_json())
     extending = changed and _only_steps_grew(written, config)
     if changed and not extending:
         raise ValueError(f"{path} was written by a different configuration; use another run_dir "
@@ -237,7 +249,7 @@ def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sample
         annotator.load_state_dict(state["annotator"])
     return RunState(step=int(state["step"]), episode=int(state["episode"]), history=json.loads(state["history"]),
                     losses=json.loads(state["losses"]),
-                    best={"step": state["best_step"], "score": state["best_score"], "actor": state["best_actor"]},
+                    shortlist=_written_shortlist(state),
                     elapsed_before=float(state.get("elapsed_s", 0.0)), resumed_from=int(state["step"]))
 
 
@@ -249,9 +261,17 @@ def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, ela
         "episode": run.episode, "agent": agent.state_dict(), "buffer": buffer.state_dict(),
         "torch_rng": torch.get_rng_state(), "sampler_rng": sampler.get_state(),
         "numpy_rng": json.dumps(rng.bit_generator.state), "history": json.dumps(run.history),
-        "losses": json.dumps(run.losses), "elapsed_s": elapsed, "best_step": run.best["step"],
-        "best_score": run.best["score"], "best_actor": run.best["actor"],
+        "losses": json.dumps(run.losses), "elapsed_s": elapsed, "shortlist": run.shortlist,
         "annotator": annotator.state_dict() if annotator is not None else None})
+
+
+def _written_shortlist(state: dict) -> list:
+    """A checkpoint's shortlist; checkpoints written before it was kept hold only the best evaluation."""
+    if "shortlist" in state:
+        return state["shortlist"]
+    if state.get("best_actor") is None:
+        return []
+    return [{"step": state["best_step"], "score": state["best_score"], "actor": state["best_actor"]}]
 
 
 def _act(agent, obs, preference) -> np.ndarray:
@@ -265,7 +285,8 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     """Train ``config.algo``; resume from ``run_dir/checkpoint.pt`` if it exists (see module docstring).
 
     ``score(history_row) -> float`` ranks the periodic evaluations; the actor of the best one is
-    kept as ``best_actor`` (the paper's Table 5 reports "the best-performance model").
+    kept as ``best_actor`` (the paper's Table 5 reports "the best-performance model"), and the
+    :data:`SHORTLIST` best as ``shortlist``.
     ``stop_after`` ends the call after that many steps of this call without a final checkpoint,
     as an interruption would (used by the tests of resume).
     """
@@ -358,15 +379,21 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     env.close()
     if run.step >= config.steps:
         checkpoint()
-    return TrainResult(config, agent, run.history, run.losses, elapsed(), run.resumed_from, run.best["step"],
-                       run.best["actor"])
+    best = run.shortlist[0] if run.shortlist else {"step": None, "actor": None}
+    return TrainResult(config, agent, run.history, run.losses, elapsed(), run.resumed_from, best["step"],
+                       best["actor"], run.shortlist)
 
 
 def _evaluate(run: RunState, agent, config: TrainConfig, annotator, score) -> None:
-    """A periodic evaluation into the history; the best actor so far is kept when ``score`` ranks rows."""
+    """A periodic evaluation into the history; when ``score`` ranks rows, the actor joins the shortlist if it is
+    among the :data:`SHORTLIST` best so far (a tie keeps the earlier one ahead)."""
     run.history.append(_eval_row(agent, config, run.step))
     if annotator is not None:
         run.history[-1]["posterior_accuracy"] = annotator.accuracy()
-    if score is not None and score(run.history[-1]) > run.best["score"]:
-        run.best = {"step": run.step, "score": float(score(run.history[-1])),
-                    "actor": {k: v.clone() for k, v in agent.actor.state_dict().items()}}
+    if score is None:
+        return
+    value = float(score(run.history[-1]))
+    if len(run.shortlist) < SHORTLIST or value > run.shortlist[-1]["score"]:
+        actor = {k: v.clone() for k, v in agent.actor.state_dict().items()}
+        run.shortlist.append({"step": run.step, "score": value, "actor": actor})
+        run.shortlist = sorted(run.shortlist, key=lambda c: -c["score"])[:SHORTLIST]

@@ -68,6 +68,9 @@ class TrainConfig:
     # bookkeeping
     eval_every: int = 5_000
     eval_episodes: int = 5
+    # 0: the best network is the best periodic evaluation's; k > 0: the few best evaluations' networks are each
+    # played k more episodes per preference (validation episodes) and the best of them is kept (experiment.select)
+    select_episodes: int = 0
     checkpoint_every: int = 5_000
 
     def __post_init__(self):
@@ -91,7 +94,8 @@ _RANGES = {
     "reg_alpha": (0, None, False), "posterior_lr": (0, None, False), "posterior_every": (1, None, True),
     "posterior_steps": (1, None, True), "posterior_batch": (1, None, True), "posterior_keep": (1, None, True),
     "posterior_pretrain": (0, None, True), "eval_every": (1, None, True), "eval_episodes": (1, None, True),
-    "checkpoint_every": (1, None, True), "disc_lr": (0, None, False), "disc_grad_penalty": (0, None, True),
+    "checkpoint_every": (1, None, True), "select_episodes": (0, None, True), "disc_lr": (0, None, False),
+    "disc_grad_penalty": (0, None, True),
 }
 _CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled"),
             "consensus_grad": CONSENSUS_GRAD, "regularizer": REGULARIZERS}

@@ -433,3 +433,82 @@ def test_the_best_network_is_tested_on_episodes_that_did_not_choose_it(demos, mo
     assert chose and not chose & set(range(TEST_SEED, TEST_SEED + 4))
     assert out["test"]["episodes"] == 4 and out["test"]["step"] == out["best"]["step"]
     assert len(out["test"]["normalized_return"]) == len(PREFS)
+
+
+def mean_scalar(row):  # a score for the periodic evaluations of a known order
+    return float(np.mean(row["scalar_return"]))
+
+
+def test_the_shortlist_keeps_the_five_best_evaluations_best_first(demos):
+    from moirl_lite.train import SHORTLIST
+
+    result = train(small(steps=2400, eval_every=200), demos, progress=False, score=mean_scalar)
+    scores = [mean_scalar(row) for row in result.history]
+    order = sorted(range(len(scores)), key=lambda i: -scores[i])[:SHORTLIST]  # stable: ties keep the earlier
+    assert len(result.history) == 12 and len(result.shortlist) == SHORTLIST
+    assert [c["step"] for c in result.shortlist] == [result.history[i]["step"] for i in order]
+    assert [c["score"] for c in result.shortlist] == [scores[i] for i in order]
+    assert result.best_step == result.shortlist[0]["step"] and result.best_actor is result.shortlist[0]["actor"]
+
+
+def test_select_network_keeps_the_candidate_with_the_best_validation_score(demos):
+    from moirl_lite.experiment import VALIDATION_SEED, best_network, select_network
+
+    result = train(small(steps=2400, eval_every=200), demos, progress=False, score=mean_scalar)
+    told = iter([0.2, 0.9, 0.9, 0.1, 0.5])  # the second candidate, and not the third that only equals it
+    calls = []
+
+    def validation(actor, episodes, seed):
+        calls.append((episodes, seed))
+        return next(told)
+
+    chosen, selection = select_network(result, validation, episodes=7)
+    second = result.shortlist[1]
+    assert calls == [(7, VALIDATION_SEED)] * 5
+    assert chosen.best_step == second["step"] == selection["chosen_step"]
+    assert [c["validation"] for c in selection["candidates"]] == [0.2, 0.9, 0.9, 0.1, 0.5]
+    assert [c["periodic"] for c in selection["candidates"]] == [c["score"] for c in result.shortlist]
+    picked = best_network(chosen).state_dict()
+    assert all(torch.equal(picked[k], v) for k, v in second["actor"].items())
+    assert result.best_step == result.shortlist[0]["step"]  # the run's own result is left as it was
+
+
+def test_validation_episodes_choose_the_network_without_changing_training(demos, monkeypatch):
+    from moirl_lite import evaluate as ev
+    from moirl_lite.experiment import TEST_SEED, VALIDATION_SEED, learn_from_demos
+
+    starts, original = [], ev.rollout
+
+    def spy(policy, env_id, preference, episodes=10, seed=0, **kw):
+        starts.append(range(seed, seed + episodes))
+        return original(policy, env_id, preference, episodes, seed, **kw)
+
+    monkeypatch.setattr(ev, "rollout", spy)
+    cfg = small(steps=2400, eval_every=200)
+    plain, out_plain = learn_from_demos(cfg, demos, progress=False, sweep=False, test_episodes=2)
+    assert "selection" not in out_plain and not [r for r in starts if r.start == VALIDATION_SEED]
+    chosen, out = learn_from_demos(replace(cfg, select_episodes=3), demos, progress=False, sweep=False,
+                                   test_episodes=2)
+    assert out["history"] == out_plain["history"]  # selection happens after training, on its own episodes
+    assert torch.equal(params(chosen.agent), params(plain.agent))
+    validated = [r for r in starts if r.start == VALIDATION_SEED]
+    assert len(validated) == 5 * len(PREFS) and all(len(r) == 3 for r in validated)
+    rows = out["selection"]["candidates"]
+    best = max(rows, key=lambda r: r["validation"])
+    assert out["selection"]["chosen_step"] == best["step"] == out["best"]["step"] == out["test"]["step"]
+    assert not set(range(VALIDATION_SEED, VALIDATION_SEED + 3)) & set(range(TEST_SEED, TEST_SEED + 2))
+    assert out["selection"]["periodic_best_test"] == out_plain["test"]["normalized_return"]  # the other rule
+
+
+def test_a_checkpoint_resumes_whatever_the_selection_setting_and_from_before_the_shortlist(demos, tmp_path):
+    train(small(steps=400), demos, run_dir=tmp_path, progress=False, score=mean_scalar)
+    resumed = train(small(steps=800, select_episodes=4), demos, run_dir=tmp_path, progress=False,
+                    score=mean_scalar)
+    assert resumed.resumed_from == 400  # select_episodes only chooses among the finished run's networks
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    best = state.pop("shortlist")[0]  # as a checkpoint written before the shortlist was kept
+    state.update(best_step=best["step"], best_score=best["score"], best_actor=best["actor"])
+    torch.save(state, tmp_path / "checkpoint.pt")
+    again = train(small(steps=1200), demos, run_dir=tmp_path, progress=False, score=mean_scalar)
+    assert again.resumed_from == 800  # the old checkpoint's one network, then the two evaluations after it
+    assert sorted(c["step"] for c in again.shortlist) == sorted([best["step"], 900, 1200])

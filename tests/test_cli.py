@@ -58,6 +58,15 @@ def test_expert_collect_train_evaluate(tmp_path):
     assert record["seed"] == 7 and np.shape(record["lengths"]) == (2, 2)
     assert check_replay(best, record)["path"] == "exact" and check_replay(best, record)["ok"]
 
+    chosen = [*args[:-4], "--actor-out", str(tmp_path / "chosen.pt"), "--results", str(tmp_path / "s.json"),
+              "--select-episodes", "2"]
+    run(chosen)  # the finished run again, its network chosen by validation episodes: no new training
+    selected = read_results(tmp_path / "s.json")["results"]
+    assert selected["history"] == first["results"]["history"]
+    rows = selected["selection"]["candidates"]
+    assert selected["test"]["step"] == max(rows, key=lambda r: r["validation"])["step"]
+    assert selected["actor_weights"] == weights_digest(load_actor(tmp_path / "chosen.pt")[0])
+
 
 def test_bad_demo_file_is_a_clear_error(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip file")

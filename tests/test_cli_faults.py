@@ -187,6 +187,9 @@ CASES = [
     ("flag-warmup-steps", ["train", "--algo", "moiq", "--demos", "demos.npz", "--steps", "50", "--warmup", "50"],
      "warmup (50) must be smaller than steps (50)"),
     ("flag-hidden-0", ["train", "--algo", "bc", "--demos", "demos.npz", "--hidden", "0"], "hidden must be"),
+    ("flag-select-episodes-negative", T("--algo", "bc", "--select-episodes", "-1"), "select_episodes must be >= 0"),
+    ("gail-select-episodes", ["train", "--algo", "gail", "--demos", "demos.npz", "--preferences", "0.9,0.1",
+                              "--select-episodes", "3"], "does not take --select-episodes"),
 ]
 CASES = [c for c in CASES if c[2] is not None] + [
     ("obs-size", ["train", "--algo", "bc", "--demos", "obs1.npz", *TINY], "obs1.npz: observation size is 1, expected 2"),
