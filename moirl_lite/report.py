@@ -115,8 +115,24 @@ def imitates(runs: list[dict], expert_scores, which: str = "test") -> list[bool]
 
 
 def normalized(runs: list[dict] | None, which: str = "test") -> np.ndarray | None:
-    """Seeds × preferences normalized returns: ``test`` (held-out episodes) or ``best`` (the ones that chose it)."""
-    return None if runs is None else np.array([r["results"][which]["normalized_return"] for r in runs], dtype=float)
+    """Seeds × preferences normalized returns: ``test`` (held-out episodes) or ``best`` (the ones that chose it).
+
+    ``periodic``: the held-out test of the network the periodic evaluations chose, also in a run whose network
+    was chosen by validation episodes (``--select-episodes``, :func:`~moirl_lite.experiment.select_network`);
+    a run without that selection has only this one, its ``test``. Chapter 6 compares settings by it.
+    """
+    if runs is None:
+        return None
+    if which == "periodic":
+        return np.array([r["results"].get("selection", {}).get("periodic_best_test")
+                         or r["results"]["test"]["normalized_return"] for r in runs], dtype=float)
+    return np.array([r["results"][which]["normalized_return"] for r in runs], dtype=float)
+
+
+def selected(runs: list[dict] | None) -> np.ndarray | None:
+    """Seeds × preferences held-out returns of the runs whose network validation episodes chose (None: none did)."""
+    chosen = [r for r in runs or [] if "selection" in r["results"]]
+    return normalized(chosen) if chosen else None
 
 
 def per_pref(values) -> str:
@@ -338,11 +354,13 @@ def loss_curve(run: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
 def ablation_table(task: str, prefs, runs: dict[str, list[dict] | None]) -> str:
     """One row per change, held-out normalized return per preference (mean ± std over seeds) and its seeds.
 
-    ``runs`` maps a change (the first is the baseline) to its results files; None: not run yet."""
+    ``runs`` maps a change (the first is the baseline) to its results files; None: not run yet. Every row is
+    the network the periodic evaluations chose (:func:`normalized`'s ``periodic``), so that a run whose network
+    validation episodes chose is compared by the same rule as the others."""
     rows = [f"| {TITLE.get(task, task)}: change | seeds | " + " | ".join(str(w) for w in prefs) + " | mean |",
             "|---|---|" + "---|" * (len(prefs) + 1)]
     for change, files in runs.items():
-        values = normalized(files)
+        values = normalized(files, "periodic")
         if values is None:
             rows.append(f"| {change} | 0 | " + " | ".join("not run" for _ in prefs) + " | – |")
         else:

@@ -190,3 +190,13 @@ def test_latent_code_table_reads_both_protocols_and_says_what_has_not_run():
     assert lines[2] == ("| InfoGAIL | 2 | 0.50 ± 0.50 / 0.00 ± 0.00 | 0.30 ± 0.10 / 0.50 ± 0.00 | 0.75 ± 0.25 | "
                         "0.00 ± 0.00 | 0.73 ± 0 |")
     assert lines[3] == "| Ess-InfoGAIL | 0 | not run | not run | – | – | — |"
+
+
+def test_the_periodic_rules_test_is_read_from_runs_with_and_without_a_selection():
+    plain = {"results": {"test": {"normalized_return": [0.9, 0.5]}}}
+    chosen = {"results": {"test": {"normalized_return": [0.8, 0.7]},
+                          "selection": {"periodic_best_test": [0.3, 0.4]}}}
+    np.testing.assert_allclose(report.normalized([plain, chosen], "periodic"), [[0.9, 0.5], [0.3, 0.4]])
+    np.testing.assert_allclose(report.normalized([plain, chosen]), [[0.9, 0.5], [0.8, 0.7]])
+    np.testing.assert_allclose(report.selected([plain, chosen]), [[0.8, 0.7]])
+    assert report.selected([plain]) is None and report.normalized(None, "periodic") is None
