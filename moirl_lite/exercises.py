@@ -296,3 +296,21 @@ def check_iqm(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
         expected, got = iqm(scores), float(fn(scores.copy()))
         assert np.isclose(got, expected), f"Trial {trial}: scores shaped {scores.shape}: expected {expected:.6f}, got {got:.6f}"
     return _report("interquartile mean", n_trials)
+
+
+@exercise_check("the kept network")
+def check_kept_success_rate(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
+    """Exercise 6.3: ``fn(success, episodes)`` returns the expected success rate of the network a k-episode
+    evaluation keeps (most finished episodes, the first among equals)."""
+    from .metrics import kept_success_rate
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        q = rng.uniform(size=int(rng.integers(1, 8)))
+        if trial % 3 == 0:  # equal networks, and ones that never or always finish: ties decide
+            q = rng.choice([0.0, 0.5, 1.0, float(q[0])], size=q.size)
+        k = int(rng.integers(1, 13))
+        expected, got = kept_success_rate(q, k), float(fn(q.copy(), k))
+        assert np.isclose(got, expected, atol=1e-9), (
+            f"Trial {trial}: success {np.round(q, 3).tolist()}, {k} episodes: expected {expected:.6f}, got {got:.6f}")
+    return _report("the kept network", n_trials)

@@ -224,3 +224,27 @@ def iqm_interval(scores, reps: int = 2000, confidence: float = 0.95, seed: int =
                                            reps=reps, confidence_interval_size=confidence)
     lo, hi = ci["x"][:, 0]
     return float(lo), float(hi)
+
+
+def kept_success_rate(success, episodes: int) -> float:
+    """The expected success rate of the network that a k-episode evaluation keeps (Chapter 6, "Which network is
+    best"; exercise 6.3).
+
+    Network i finishes each of its ``episodes`` episodes with probability ``success[i]``, independently, and the
+    network with the most finished episodes is kept, the first among equals (Table 5's best model is the first
+    best evaluation). With X_j ~ Binomial(k, q_j),
+    P(i kept) = Σ_s P(X_i = s) · Π_{j<i} P(X_j < s) · Π_{j>i} P(X_j ≤ s), and the result is Σ_i P(i kept)·q_i.
+    """
+    from scipy.stats import binom
+
+    q = np.asarray(success, dtype=float)
+    if q.ndim != 1 or q.size == 0 or np.any((q < 0) | (q > 1)):
+        raise ValueError(f"success must be a non-empty list of probabilities in [0, 1], got {success!r}.")
+    if isinstance(episodes, bool) or int(episodes) != episodes or episodes < 1:
+        raise ValueError(f"episodes must be a whole number >= 1, got {episodes!r}.")
+    s = np.arange(int(episodes) + 1)
+    pmf = binom.pmf(s[None], episodes, q[:, None])  # (networks, k + 1)
+    below = binom.cdf(s[None] - 1, episodes, q[:, None])  # P(X_j < s)
+    at_most = binom.cdf(s[None], episodes, q[:, None])  # P(X_j ≤ s)
+    kept = np.array([(pmf[i] * np.prod(below[:i], 0) * np.prod(at_most[i + 1:], 0)).sum() for i in range(q.size)])
+    return float(kept @ q)

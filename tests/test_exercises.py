@@ -222,3 +222,31 @@ def test_a_wrong_answer_is_one_line_naming_the_first_wrong_input():
         exercises.check_iqm(np.median)
     assert failed.value._render_traceback_() == [str(failed.value)]
     assert str(failed.value).startswith("✗ interquartile mean: Trial ") and "\n" not in str(failed.value)
+
+
+def test_kept_network_check_rejects_the_best_network_and_ties_counted_twice():
+    from scipy.stats import binom
+
+    def ties_for_all(q, k):  # every network that reaches the maximum counts as kept
+        s = np.arange(k + 1)
+        pmf, cdf = binom.pmf(s[None], k, q[:, None]), binom.cdf(s[None], k, q[:, None])
+        kept = [(pmf[i] * np.prod(np.delete(cdf, i, 0), 0)).sum() for i in range(len(q))]
+        return float(np.dot(kept, q))
+
+    for wrong in (lambda q, k: float(np.max(q)), ties_for_all):
+        with pytest.raises(AssertionError):
+            exercises.check_kept_success_rate(wrong)
+
+
+def test_kept_success_rate_known_answers():
+    from moirl_lite.metrics import kept_success_rate
+
+    assert kept_success_rate([0.3, 0.3, 0.3], 4) == pytest.approx(0.3)  # equal networks: any is as good
+    assert kept_success_rate([1.0, 0.2], 3) == pytest.approx(1.0)  # the first always-finisher is never beaten
+    assert kept_success_rate([0.0, 1.0], 1) == pytest.approx(1.0)
+    # one episode each, q = (0.5, 1): the first is kept only when it finishes (ties go to it): 0.5·0.5 + 0.5·1
+    assert kept_success_rate([0.5, 1.0], 1) == pytest.approx(0.75)
+    with pytest.raises(ValueError, match="probabilities"):
+        kept_success_rate([1.2], 3)
+    with pytest.raises(ValueError, match="episodes"):
+        kept_success_rate([0.5], 0)
