@@ -174,8 +174,10 @@ def test_train_expert_keep_best_saves_the_best_evaluation(tmp_path):
     assert best_step == history[int(np.argmax(scores))]["step"] and res["provenance"]["config"]["keep_best"]
     state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
     actor, _ = load_actor(tmp_path / "e.pt")
+    best = state["shortlist"][0]  # the checkpoint's best evaluations, best first
+    assert best["step"] == best_step
     for k, v in actor.state_dict().items():
-        assert torch.equal(v, state["best_actor"][k])
+        assert torch.equal(v, best["actor"][k])
 
 
 def test_a_learner_given_some_demonstrations_is_scored_against_all_of_them(tmp_path):
