@@ -201,23 +201,23 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
         return float(np.mean(normalized_scores(scores, random, expert)))
 
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
-    selection = None
+    held_out = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, test_episodes, random,
+                                          true_preferences=W_true.tolist(), seed=TEST_SEED)
+    periodic, selection = result, None
     if config.select_episodes > 0 and result.shortlist:
         played = lambda actor, k, seed: mean_normalized(
             score_policy(actor, config.env_id, config.preferences, scored, k, random, seed=seed))
-        periodic_best = best_network(result)
         result, selection = select_network(result, played, config.select_episodes)
-        selection["periodic_best_test"] = score_policy(  # the other rule's choice, on the same held-out episodes
-            periodic_best, config.env_id, config.preferences, scored, test_episodes, random,
-            true_preferences=W_true.tolist(), seed=TEST_SEED)["normalized_return"]
     episodes = config.eval_episodes
     score = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, episodes, random,
                                        keep_paths, W_true.tolist())
     final = score(result.agent.actor)
     best_actor = best_network(result)
     best = score(best_actor)
-    test = score_policy(best_actor, config.env_id, config.preferences, scored, test_episodes, random,
-                        true_preferences=W_true.tolist(), seed=TEST_SEED)
+    test = held_out(best_actor)
+    if selection is not None:  # the other rule's choice on the same held-out episodes (tested once if the same)
+        same = periodic.best_step == result.best_step
+        selection["periodic_best_test"] = (test if same else held_out(best_network(periodic)))["normalized_return"]
     out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
            "test": dict(test, step=result.best_step, episodes=test_episodes),
            "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time,

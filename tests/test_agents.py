@@ -415,9 +415,10 @@ def test_a_checkpoint_from_before_a_setting_existed_still_resumes(demos, tmp_pat
         train(small(steps=1200, obs_norm="demos"), demos, run_dir=tmp_path, progress=False)
 
 
-def test_the_best_network_is_tested_on_episodes_that_did_not_choose_it(demos, monkeypatch):
+@pytest.fixture
+def rollout_starts(monkeypatch):
+    """The reset seeds of every evaluation rollout, one range per call, as the run makes them."""
     from moirl_lite import evaluate as ev
-    from moirl_lite.experiment import TEST_SEED, learn_from_demos
 
     starts, original = [], ev.rollout
 
@@ -426,6 +427,13 @@ def test_the_best_network_is_tested_on_episodes_that_did_not_choose_it(demos, mo
         return original(policy, env_id, preference, episodes, seed, **kw)
 
     monkeypatch.setattr(ev, "rollout", spy)
+    return starts
+
+
+def test_the_best_network_is_tested_on_episodes_that_did_not_choose_it(demos, rollout_starts):
+    from moirl_lite.experiment import TEST_SEED, learn_from_demos
+
+    starts = rollout_starts
     _, out = learn_from_demos(small(steps=400), demos, progress=False, sweep=False, test_episodes=4)
     tested = [r for r in starts if r.start == TEST_SEED]
     assert len(tested) == len(PREFS) and all(len(r) == 4 for r in tested)
@@ -473,17 +481,10 @@ def test_select_network_keeps_the_candidate_with_the_best_validation_score(demos
     assert result.best_step == result.shortlist[0]["step"]  # the run's own result is left as it was
 
 
-def test_validation_episodes_choose_the_network_without_changing_training(demos, monkeypatch):
-    from moirl_lite import evaluate as ev
+def test_validation_episodes_choose_the_network_without_changing_training(demos, rollout_starts):
     from moirl_lite.experiment import TEST_SEED, VALIDATION_SEED, learn_from_demos
 
-    starts, original = [], ev.rollout
-
-    def spy(policy, env_id, preference, episodes=10, seed=0, **kw):
-        starts.append(range(seed, seed + episodes))
-        return original(policy, env_id, preference, episodes, seed, **kw)
-
-    monkeypatch.setattr(ev, "rollout", spy)
+    starts = rollout_starts
     cfg = small(steps=2400, eval_every=200)
     plain, out_plain = learn_from_demos(cfg, demos, progress=False, sweep=False, test_episodes=2)
     assert "selection" not in out_plain and not [r for r in starts if r.start == VALIDATION_SEED]
