@@ -98,6 +98,8 @@ class VectorCritic(nn.Module):
 
     def forward(self, obs, act, pref) -> torch.Tensor:
         x = torch.cat([self.scale(obs), act, pref], -1)
+        if len(self.heads) == 1:  # a view, not a copy (MOIQ's and IQ-Learn's critic)
+            return self.heads[0](x)[None]
         return torch.stack([head(x) for head in self.heads])
 
     def absorbing_value(self, pref) -> torch.Tensor:

@@ -146,11 +146,12 @@ class MOIQ:
         w_own = self.preferences[batch.pref]
         w_all = self.preferences.repeat_interleave(B, 0)  # rows ordered preference-major
         rep = lambda x: x.repeat(n, *([1] * (x.dim() - 1)))
+        next_obs = rep(batch.next_obs)
         with torch.no_grad():  # π is fixed while the critic learns (Eq. 8)
-            a, logp = self.actor.sample(torch.cat([rep(batch.next_obs), batch.obs]), torch.cat([w_all, w_own]))
+            a, logp = self.actor.sample(torch.cat([next_obs, batch.obs]), torch.cat([w_all, w_own]))
         v_critic = self.critic_target if self.use_target else self.critic
         with torch.no_grad() if self.use_target else torch.enable_grad():
-            v_next = v_critic(rep(batch.next_obs), a[: n * B], w_all)[0] - self.alpha * logp[: n * B, None]
+            v_next = v_critic(next_obs, a[: n * B], w_all)[0] - self.alpha * logp[: n * B, None]
             if self.absorbing:  # after a termination (and after s_abs) comes s_abs
                 is_abs = torch.zeros(B, dtype=torch.bool) if is_abs is None else is_abs
                 next_abs = rep((batch.done > 0) | is_abs)

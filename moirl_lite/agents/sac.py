@@ -50,8 +50,8 @@ class SAC:
         with torch.no_grad():
             a2, logp2 = self.actor.sample(batch.next_obs, w)
             q2 = self.critic_target(batch.next_obs, a2, w)  # (2, B, d)
-            pick = (q2 * w).sum(-1).argmin(0)  # the head with the smaller ωᵀQ, per row
-            q2 = q2[pick, torch.arange(len(batch))]
+            scalar = (q2 * w).sum(-1, keepdim=True)
+            q2 = torch.where(scalar[0] <= scalar[1], q2[0], q2[1])  # the head with the smaller ωᵀQ, per row
             y = batch.reward + self.gamma * (1 - batch.done)[:, None] * (q2 - alpha * logp2[:, None])
             if terminal_value is not None:
                 y = y + self.gamma * batch.done[:, None] * terminal_value
