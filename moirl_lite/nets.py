@@ -13,17 +13,35 @@ import math
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
-def mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> nn.Sequential:
-    layers: list[nn.Module] = []
-    for width in hidden:
-        layers += [nn.Linear(n_in, width), nn.ReLU(inplace=True)]  # in place: one fresh block fewer per layer
-        n_in = width
-    layers.append(nn.Linear(n_in, n_out))
-    return nn.Sequential(*layers)
+class MLP(nn.Sequential):
+    """Linear layers of the given widths with ReLU between them, stored as ``nn.Sequential`` stores them (the
+    same ``state_dict``). ``forward`` makes the calls the Sequential would, without one module call per layer:
+    on the networks of this book those calls cost a few percent of an update (Chapter 0, "What training costs").
+    """
+
+    def __init__(self, n_in: int, n_out: int, hidden: tuple[int, ...]):
+        layers: list[nn.Module] = []
+        for width in hidden:
+            layers += [nn.Linear(n_in, width), nn.ReLU(inplace=True)]
+            n_in = width
+        layers.append(nn.Linear(n_in, n_out))
+        super().__init__(*layers)
+        self._linears = [m for m in layers if isinstance(m, nn.Linear)]  # a plain list: not registered twice
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        *hidden, last = self._linears
+        for layer in hidden:
+            x = torch.relu_(F.linear(x, layer.weight, layer.bias))  # in place: one fresh block fewer per layer
+        return F.linear(x, last.weight, last.bias)
+
+
+def mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> MLP:
+    return MLP(n_in, n_out, hidden)
 
 
 class ObsScaler(nn.Module):
