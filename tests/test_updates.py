@@ -32,6 +32,24 @@ def params(module: nn.Module) -> list[torch.Tensor]:
     return [p.detach().clone() for p in module.parameters()]
 
 
+def test_mlp_is_the_sequential_it_stores_and_its_copy_owns_its_weights():
+    """nets.MLP computes what nn.Sequential of its own layers computes, bit for bit, under the same state_dict
+    keys (saved actors load either way); a deepcopy (SAC's and MOIQ's target critics) runs on its own weights."""
+    from moirl_lite.nets import MLP
+
+    torch.manual_seed(0)
+    net, x = MLP(5, 3, (8, 8)), torch.randn(4, 5)
+    plain = nn.Sequential(*net)
+    assert torch.equal(net(x.clone()), plain(x.clone()))
+    assert list(net.state_dict()) == list(plain.state_dict()) == ["0.weight", "0.bias", "2.weight", "2.bias",
+                                                                  "4.weight", "4.bias"]
+    copied = copy.deepcopy(net)
+    with torch.no_grad():
+        copied[4].bias += 1.0
+    torch.testing.assert_close(copied(x.clone()), net(x.clone()) + 1.0)
+    assert torch.equal(net(x.clone()), plain(x.clone()))  # the original's weights did not move
+
+
 def test_sac_update_equals_its_equations_by_hand():
     """y = r + γ(1 − done)(Q̄_k*(s′,ã′) − α log π(ã′|s′)), k* the head with the smaller ωᵀQ̄; critic loss
     Σ_d (Q − y)², mean over rows; actor loss α log π(ã|s) − min_k ωᵀQ_k(s,ã) with the updated critic;
