@@ -31,17 +31,14 @@ class MLP(nn.Sequential):
             n_in = width
         layers.append(nn.Linear(n_in, n_out))
         super().__init__(*layers)
-        self._linears = [m for m in layers if isinstance(m, nn.Linear)]  # a plain list: not registered twice
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        *hidden, last = self._linears
-        for layer in hidden:
-            x = torch.relu_(F.linear(x, layer.weight, layer.bias))  # in place: one fresh block fewer per layer
-        return F.linear(x, last.weight, last.bias)
+        for layer in self:  # in-place ReLU: one fresh block fewer per layer
+            x = F.linear(x, layer.weight, layer.bias) if isinstance(layer, nn.Linear) else torch.relu_(x)
+        return x
 
 
-def mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> MLP:
-    return MLP(n_in, n_out, hidden)
+mlp = MLP  # the name the agents build their networks with
 
 
 class ObsScaler(nn.Module):
@@ -116,8 +113,6 @@ class VectorCritic(nn.Module):
 
     def forward(self, obs, act, pref) -> torch.Tensor:
         x = torch.cat([self.scale(obs), act, pref], -1)
-        if len(self.heads) == 1:  # a view, not a copy (MOIQ's and IQ-Learn's critic)
-            return self.heads[0](x)[None]
         return torch.stack([head(x) for head in self.heads])
 
     def absorbing_value(self, pref) -> torch.Tensor:
