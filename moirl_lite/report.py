@@ -53,6 +53,11 @@ def iq_runs(folder: str, n_prefs: int, root=None) -> list[dict] | None:
     return single_preference_runs(folder, "iq", n_prefs, root)
 
 
+def _file_seed(run: dict) -> int:
+    """The seed a results file's name ends with, ``..._seed<s>.json``."""
+    return int(re.search(r"_seed(\d+)\.json$", run["path"]).group(1))
+
+
 def _preference_files(folder: str, learner: str, n_prefs: int, root=None) -> list[list[dict]] | None:
     """``<learner>_pref<j>_seed<s>.json`` under ``results/<folder>/`` for each preference j, aligned by seed:
     ``files[j][k]`` is preference j's file of the k-th seed that every preference has. None if a preference
@@ -60,8 +65,7 @@ def _preference_files(folder: str, learner: str, n_prefs: int, root=None) -> lis
     files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) for j in range(n_prefs)]
     if any(f is None for f in files):
         return None
-    seed = lambda run: int(re.search(r"_seed(\d+)\.json$", run["path"]).group(1))
-    by_seed = [{seed(r): r for r in f} for f in files]
+    by_seed = [{_file_seed(r): r for r in f} for f in files]
     common = sorted(set.intersection(*(set(d) for d in by_seed)))
     return [[d[s] for s in common] for d in by_seed]
 
@@ -209,11 +213,23 @@ def transfer_table(sweeps: dict[str, list[dict] | None], extra: tuple[str, dict[
     return "\n".join(lines)
 
 
+def swept_runs(folder: str, learner: str, root=None) -> list[dict] | None:
+    """The runs ``<learner>_seed<s>.json`` under ``results/<folder>/`` whose best network has a transfer sweep
+    of its own file, ``transfer_<learner>_seed<s>.json`` (the ``a7`` jobs), each with that sweep as its
+    ``sweep``: what :func:`beta_pairs` reads (Table 6, Chapter 6.5). None where no run has both."""
+    transfers = maybe_runs(f"{folder}/transfer_{learner}_seed*.json", root) or []
+    sweeps = {_file_seed(r): r["results"]["sweep"] for r in transfers}
+    runs = [{**r, "results": {**r["results"], "sweep": sweeps[_file_seed(r)]}}
+            for r in maybe_runs(f"{folder}/{learner}_seed*.json", root) or [] if _file_seed(r) in sweeps]
+    return runs or None
+
+
 def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) -> dict | None:
     """Table 6's β ablation, seed by seed: the seeds run with both β = 5 and β = 0, each pair's sweep and
     held-out scores, and the mean HV and EUM ratios β = 0 / β = 5 beside the paper's (Chapter 6.5).
 
-    Returns None where no seed has both runs. ``rows`` is the per-seed Markdown table."""
+    Returns None where no seed has both runs. ``rows`` is the per-seed Markdown table; ``test5`` and ``test0``
+    are the paired seeds' mean held-out returns per preference."""
     by_seed = [{r["provenance"]["seed"]: r["results"] for r in runs or []} for runs in (runs5, runs0)]
     seeds = sorted(set(by_seed[0]) & set(by_seed[1]))
     if not seeds:
@@ -228,7 +244,9 @@ def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) ->
              for s, (a, b) in zip(seeds, pairs)]
     gap_seed, (a, b) = max(zip(seeds, pairs), key=lambda sp: sp[1][0]["sweep"]["hv"] - sp[1][1]["sweep"]["hv"])
     (p_hv5, p_eum5), (p_hv0, p_eum0) = PAPER_TABLE6.get(task, ((np.nan, np.nan), (np.nan, np.nan)))
+    tests = [np.mean([p[b]["test"]["normalized_return"] for p in pairs], axis=0) for b in (0, 1)]
     return {"seeds": len(seeds), "rows": "\n".join(rows), "hv": hv0 / hv5, "eum": eum0 / eum5,
+            "test5": tests[0], "test0": tests[1],
             "paper_hv": p_hv0 / p_hv5, "paper_eum": p_eum0 / p_eum5,
             "hv_wins": int(sum(p[0]["sweep"]["hv"] > p[1]["sweep"]["hv"] for p in pairs)),
             "worst": f"seed {gap_seed}, where β = 0 scores {scores(b)} against {scores(a)} and keeps "

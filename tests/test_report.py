@@ -117,10 +117,26 @@ def test_beta_pairs_match_seeds_and_compare_ratios_with_the_paper():
     assert pairs["seeds"] == 1 and pairs["hv_wins"] == 0  # only seed 1 has both
     assert np.isclose(pairs["hv"], 1.5) and np.isclose(pairs["eum"], 0.5)
     assert np.isclose(pairs["paper_hv"], 1129.97 / 1772.06)
+    np.testing.assert_allclose([pairs["test5"], pairs["test0"]], [[0.8, 0.7], [0.5, 0.6]])
     assert pairs["rows"].splitlines()[2] == "| Mo-Hopper | 1 | 2.0 | 3.0 | 50 | 25 | 0.80, 0.70 | 0.50, 0.60 |"
     assert "keeps 1.50 of the HV" in pairs["worst"]
     assert report.beta_pairs("hopper", runs5, None) is None
     assert "| Mo-Hopper | 1 | 0 of 1 | 1.50 | 0.64 | 0.50 | 0.83 |" in report.beta_summary({"hopper": pairs})
+
+
+def test_swept_runs_attach_each_transfer_file_to_the_run_of_its_seed(root):
+    folder = root / "results/mujoco/walker/a7"
+    for seed, hv in ((0, 5e6), (2, 7e6)):  # seed 1 trained but has no sweep yet; seed 2's sweep has no run
+        write_results(folder / f"transfer_moiq_beta5_seed{seed}.json", {"sweep": {"hv": hv, "eum": 1.0}},
+                      {"command": [], "config": {}})
+    for seed in (0, 1):
+        write_results(folder / f"moiq_beta5_seed{seed}.json", {"test": {"normalized_return": [0.5]}},
+                      {"command": [], "config": {}, "seed": seed})
+    runs = report.swept_runs("mujoco/walker/a7", "moiq_beta5", root)
+    assert [r["provenance"]["seed"] for r in runs] == [0]
+    assert runs[0]["results"]["sweep"]["hv"] == 5e6 and runs[0]["results"]["test"]["normalized_return"] == [0.5]
+    assert report.read_runs("mujoco/walker/a7/moiq_beta5_seed0.json", root)[0]["results"].keys() == {"test"}
+    assert report.swept_runs("mujoco/walker/a7", "moiq_beta0", root) is None
 
 
 def pa_run(seed, nmi, ent, best, final, accuracy=0.9):
