@@ -253,6 +253,19 @@ def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) ->
                      f"{b['sweep']['hv'] / a['sweep']['hv']:.2f} of the HV"}
 
 
+def beta_verdict(task: str, pairs: dict | None) -> str:
+    """Which way the consensus penalty goes on ``task``, in words, from :func:`beta_pairs` (Table 6, Chapter 6.5)."""
+    if pairs is None:
+        return f"on {TITLE.get(task, task)} it has not run yet"
+    hv = "higher" if pairs["hv"] < 1 else "not higher"
+    gap = np.mean(pairs["test5"]) - np.mean(pairs["test0"])
+    seeds = f"{pairs['seeds']} seed{'s' if pairs['seeds'] > 1 else ''}"
+    return (f"on {TITLE.get(task, task)} ({seeds}) the transfer HV with consensus is {hv} than without (β = 0 keeps "
+            f"{pairs['hv']:.2f} of it, EUM {pairs['eum']:.2f}; paper: {pairs['paper_hv']:.2f}), and the held-out "
+            f"return is {per_pref([pairs['test5']])} with it against {per_pref([pairs['test0']])} without "
+            f"({gap:+.2f} on average)")
+
+
 def beta_summary(pairs: dict[str, dict]) -> str:
     """One row per task of :func:`beta_pairs`: HV wins and the ratios β = 0 / β = 5, ours beside the paper's."""
     rows = ["| task | paired seeds | β = 5 has the higher HV | HV ratio β=0/β=5, ours | paper | EUM ratio, ours "

@@ -121,6 +121,11 @@ def test_beta_pairs_match_seeds_and_compare_ratios_with_the_paper():
     assert pairs["rows"].splitlines()[2] == "| Mo-Hopper | 1 | 2.0 | 3.0 | 50 | 25 | 0.80, 0.70 | 0.50, 0.60 |"
     assert "keeps 1.50 of the HV" in pairs["worst"]
     assert report.beta_pairs("hopper", runs5, None) is None
+    assert report.beta_verdict("hopper", pairs) == (
+        "on Mo-Hopper (1 seed) the transfer HV with consensus is not higher than without (β = 0 keeps 1.50 of it, "
+        "EUM 0.50; paper: 0.64), and the held-out return is 0.80, 0.70 with it against 0.50, 0.60 without "
+        "(+0.20 on average)")
+    assert report.beta_verdict("walker", None) == "on Mo-Walker it has not run yet"
     assert "| Mo-Hopper | 1 | 0 of 1 | 1.50 | 0.64 | 0.50 | 0.83 |" in report.beta_summary({"hopper": pairs})
 
 
