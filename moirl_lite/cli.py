@@ -119,6 +119,9 @@ def _add_train_flags(p: argparse.ArgumentParser) -> None:
                    help="DAC absorbing state after termination (MOIQ/IQ)")
     p.add_argument("--obs-norm", dest="obs_norm", choices=["box", "demos"],
                    help="'demos': standardize unbounded observation dimensions by the demonstrations' states")
+    p.add_argument("--actor-average", dest="actor_average", type=float, metavar="TAU",
+                   help="evaluate and keep the moving average of the actor's weights, updated by this Polyak "
+                        "rate after every update (default 0: the actor being trained)")
     p.add_argument("--eval-every", dest="eval_every", type=int)
     p.add_argument("--eval-episodes", dest="eval_episodes", type=int)
     p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int)

@@ -49,7 +49,7 @@ def actor_meta(config: TrainConfig, env_id: str | None = None) -> dict:
 
 
 def save_trained_actor(result: TrainResult, path) -> None:
-    save_actor(result.agent.actor, path, actor_meta(result.config))
+    save_actor(result.actor, path, actor_meta(result.config))
 
 
 def random_scores(env_id: str, preferences, episodes: int = 100, seed: int = 0) -> list[float]:
@@ -211,7 +211,7 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     episodes = config.eval_episodes
     score = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, episodes, random,
                                        keep_paths, W_true.tolist())
-    final = score(result.agent.actor)
+    final = score(result.actor)
     best_actor = best_network(result)
     best = score(best_actor)
     test = held_out(best_actor)

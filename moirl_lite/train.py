@@ -8,11 +8,14 @@ steps, at the next episode boundary, the whole state is written to ``run_dir/che
 same ``run_dir`` resumes from it and ends exactly where an uninterrupted run would. A NaN or
 infinite loss stops training with :class:`TrainingDiverged`, naming the step; the last
 checkpoint is left untouched. A finished run continues when called again with a larger ``steps`` and
-nothing else changed (if it ended mid-episode, the continuation starts a fresh one). Taught in Chapter 4.
+nothing else changed (if it ended mid-episode, the continuation starts a fresh one). With ``actor_average`` = τ
+the evaluations play, and the run keeps, the moving average of the actor's weights instead of the actor being
+trained, which the average never feeds back into (Chapter 6). Taught in Chapter 4.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time
@@ -30,6 +33,7 @@ from .agents.posterior import PreferenceAnnotator
 from .demos import Demonstrations
 from .envs.preference import PreferenceEnv, make_env
 from .evaluate import actor_policy, evaluate, summarize
+from .nets import soft_update
 from .train_config import ALGOS, SINGLE_PREFERENCE, TrainConfig, TrainingDiverged  # noqa: F401  (re-exported: the config of a run lives beside its loop)
 
 #: How many of the best periodic evaluations a run keeps the actors of, for ``select_episodes`` to re-score.
@@ -62,6 +66,7 @@ class TrainResult:
     best_step: int | None = None  # the evaluation with the highest ``score`` (the paper's "best model")
     best_actor: dict | None = None  # that actor's state_dict
     shortlist: list = field(default_factory=list)  # the SHORTLIST best evaluations: {"step", "score", "actor"}, best first
+    actor: object = None  # the actor the evaluations played: agent.actor, or its moving average (actor_average)
 
 
 def observation_bounds(config: TrainConfig, obs_space, demos: Demonstrations | None = None
@@ -145,8 +150,8 @@ def _check_finite(info: dict, step: int, config: TrainConfig) -> None:
                                f"Training stopped; the last checkpoint (if any) is untouched.")
 
 
-def _eval_row(agent, config: TrainConfig, step: int) -> dict:
-    rolls = evaluate(actor_policy(agent.actor), config.env_id, config.preferences, config.eval_episodes)
+def _eval_row(actor, config: TrainConfig, step: int) -> dict:
+    rolls = evaluate(actor_policy(actor), config.env_id, config.preferences, config.eval_episodes)
     return {"step": step, **summarize(rolls)}
 
 
@@ -226,7 +231,8 @@ class RunState:
     resumed_from: int | None = None
 
 
-def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sampler, rng, annotator) -> RunState:
+def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sampler, rng, annotator,
+             averaged) -> RunState:
     """Load ``path`` into the agent, buffer, generators and annotator, after checking it belongs to this run."""
     state = load_checkpoint(path)
     if state.get("demos", data_digest) != data_digest:  # absent in checkpoints written before it was kept
@@ -247,6 +253,8 @@ def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sample
     rng.bit_generator.state = json.loads(state["numpy_rng"])
     if annotator is not None:
         annotator.load_state_dict(state["annotator"])
+    if averaged is not None:
+        averaged.load_state_dict(state["averaged_actor"])
     return RunState(step=int(state["step"]), episode=int(state["episode"]), history=json.loads(state["history"]),
                     losses=json.loads(state["losses"]),
                     shortlist=_written_shortlist(state),
@@ -254,7 +262,7 @@ def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sample
 
 
 def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, elapsed: float, agent, buffer,
-                sampler, rng, annotator) -> None:
+                sampler, rng, annotator, averaged) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     save_checkpoint(path, {
         "config": json.dumps(config.to_dict(), sort_keys=True), "demos": data_digest, "step": run.step,
@@ -262,7 +270,8 @@ def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, ela
         "torch_rng": torch.get_rng_state(), "sampler_rng": sampler.get_state(),
         "numpy_rng": json.dumps(rng.bit_generator.state), "history": json.dumps(run.history),
         "losses": json.dumps(run.losses), "elapsed_s": elapsed, "shortlist": run.shortlist,
-        "annotator": annotator.state_dict() if annotator is not None else None})
+        "annotator": annotator.state_dict() if annotator is not None else None,
+        "averaged_actor": averaged.state_dict() if averaged is not None else None})
 
 
 def _written_shortlist(state: dict) -> list:
@@ -301,6 +310,9 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     # Built after IQ's demonstrations are chosen (its inputs are standardized by them) and before the
     # annotator, whose network would otherwise take the agent's draws from the torch generator.
     agent = build_agent(config, env.observation_space, env.action_space, demos)
+    averaged = copy.deepcopy(agent.actor).requires_grad_(False) if config.actor_average > 0 else None
+    evaluated = agent.actor if averaged is None else averaged  # what the evaluations play and keep
+    averaging = None if averaged is None else (list(averaged.parameters()), list(agent.actor.parameters()))
     annotator = None
     if algo == "moiq_pa":
         annotator = PreferenceAnnotator(demos, W, config.window, config.hidden, config.posterior_lr,
@@ -313,7 +325,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     data_digest = demos.digest() if demos is not None else None  # what the run learns from: file and regime
     ckpt_path = Path(run_dir) / "checkpoint.pt" if run_dir is not None else None
     if ckpt_path is not None and ckpt_path.exists():
-        run = _restore(ckpt_path, config, data_digest, agent, buffer, sampler, rng, annotator)
+        run = _restore(ckpt_path, config, data_digest, agent, buffer, sampler, rng, annotator, averaged)
     else:
         run = RunState()
         if annotator is not None:
@@ -323,7 +335,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
         experts.relabel()
     elapsed = lambda: run.elapsed_before + time.perf_counter() - start_time
     checkpoint = lambda: ckpt_path is not None and _checkpoint(ckpt_path, config, data_digest, run, elapsed(), agent,
-                                                               buffer, sampler, rng, annotator)
+                                                               buffer, sampler, rng, annotator, averaged)
 
     bar = tqdm(total=config.steps, initial=run.step, disable=not progress, desc=algo, unit="step")
     steps_this_call, last_ckpt = 0, run.step
@@ -370,10 +382,12 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
         bar.update(1)
         if info:
             _check_finite(info, run.step, config)
+            if averaging:
+                soft_update(*averaging, config.actor_average)
             if run.step % 1000 == 0:
                 run.losses.append([run.step, info])
         if run.step % config.eval_every == 0 or run.step == config.steps:
-            _evaluate(run, agent, config, annotator, score)
+            _evaluate(run, evaluated, config, annotator, score)
             bar.set_postfix(ret=", ".join(f"{r:.2f}" for r in run.history[-1]["scalar_return"]))
     bar.close()
     env.close()
@@ -381,19 +395,19 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
         checkpoint()
     best = run.shortlist[0] if run.shortlist else {"step": None, "actor": None}
     return TrainResult(config, agent, run.history, run.losses, elapsed(), run.resumed_from, best["step"],
-                       best["actor"], run.shortlist)
+                       best["actor"], run.shortlist, evaluated)
 
 
-def _evaluate(run: RunState, agent, config: TrainConfig, annotator, score) -> None:
+def _evaluate(run: RunState, actor, config: TrainConfig, annotator, score) -> None:
     """A periodic evaluation into the history; when ``score`` ranks rows, the actor joins the shortlist if it is
     among the :data:`SHORTLIST` best so far (a tie keeps the earlier one ahead)."""
-    run.history.append(_eval_row(agent, config, run.step))
+    run.history.append(_eval_row(actor, config, run.step))
     if annotator is not None:
         run.history[-1]["posterior_accuracy"] = annotator.accuracy()
     if score is None:
         return
     value = float(score(run.history[-1]))
     if len(run.shortlist) < SHORTLIST or value > run.shortlist[-1]["score"]:
-        actor = {k: v.clone() for k, v in agent.actor.state_dict().items()}
-        run.shortlist.append({"step": run.step, "score": value, "actor": actor})
+        weights = {k: v.clone() for k, v in actor.state_dict().items()}
+        run.shortlist.append({"step": run.step, "score": value, "actor": weights})
         run.shortlist = sorted(run.shortlist, key=lambda c: -c["score"])[:SHORTLIST]

@@ -71,6 +71,9 @@ class TrainConfig:
     # 0: the best network is the best periodic evaluation's; k > 0: the few best evaluations' networks are each
     # played k more episodes per preference (validation episodes) and the best of them is kept (experiment.select)
     select_episodes: int = 0
+    # 0: evaluations play the actor being trained; τ > 0: they play the moving average of its weights,
+    # ā ← (1 − τ)ā + τθ after every update (Polyak averaging, as the critics' targets), and keep that
+    actor_average: float = 0.0
     checkpoint_every: int = 5_000
 
     def __post_init__(self):
@@ -95,7 +98,7 @@ _RANGES = {
     "posterior_steps": (1, None, True), "posterior_batch": (1, None, True), "posterior_keep": (1, None, True),
     "posterior_pretrain": (0, None, True), "eval_every": (1, None, True), "eval_episodes": (1, None, True),
     "checkpoint_every": (1, None, True), "select_episodes": (0, None, True), "disc_lr": (0, None, False),
-    "disc_grad_penalty": (0, None, True),
+    "disc_grad_penalty": (0, None, True), "actor_average": (0, 1, True),
 }
 _CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled"),
             "consensus_grad": CONSENSUS_GRAD, "regularizer": REGULARIZERS}

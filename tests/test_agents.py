@@ -401,6 +401,32 @@ def test_a_standardized_actor_survives_save_and_load(tmp_path):
     assert torch.equal(loaded.mode(obs, w), agent.actor.mode(obs, w))  # the statistics travel in the weights
 
 
+def weights(actor):
+    return torch.cat([p.detach().flatten() for p in actor.parameters()])
+
+
+def test_the_averaged_actor_is_what_evaluations_play_and_training_never_sees(demos, tmp_path):
+    """actor_average = τ evaluates and keeps ā ← (1 − τ)ā + τθ. τ = 1 is the trained actor itself, evaluation for
+    evaluation; a smaller τ changes what is evaluated, kept and returned, not what is trained; resumed, it ends
+    with the same average."""
+    plain = train(small(), demos, progress=False)
+    assert plain.actor is plain.agent.actor
+    one = train(small(actor_average=1.0), demos, progress=False)
+    assert one.history == plain.history and torch.equal(weights(one.actor), weights(plain.actor))
+    cfg, mean = small(actor_average=0.02), lambda row: float(np.mean(row["scalar_return"]))
+    slow = train(cfg, demos, progress=False, score=mean)
+    assert slow.losses == plain.losses and torch.equal(params(slow.agent), params(plain.agent))
+    assert not torch.equal(weights(slow.actor), params(slow.agent))
+    last = next(c["actor"] for c in slow.shortlist if c["step"] == cfg.steps)  # the last evaluation played ā
+    assert all(torch.equal(last[k], v) for k, v in slow.actor.state_dict().items())
+    train(cfg, demos, run_dir=tmp_path, progress=False, stop_after=370)  # "killed" after 370 steps
+    resumed = train(cfg, demos, run_dir=tmp_path, progress=False)
+    assert resumed.resumed_from is not None and resumed.history == slow.history
+    assert torch.equal(weights(resumed.actor), weights(slow.actor))
+    with pytest.raises(ValueError, match="actor_average must be >= 0 and <= 1"):
+        small(actor_average=1.5)
+
+
 def test_a_checkpoint_from_before_a_setting_existed_still_resumes(demos, tmp_path):
     import json
 
