@@ -411,6 +411,23 @@ def learning_curve(run: dict) -> tuple[np.ndarray, np.ndarray]:
     return steps, np.asarray(normalized_scores(scores, test["random_score"], test["expert_score"]))
 
 
+def evaluation_swing(run: dict, after: int = 20_000, of_mean: bool = False) -> float:
+    """How far one periodic evaluation's normalized return moves from the last, on average over preferences and
+    the evaluations after step ``after``: mean |Δ| between checks (Chapter 6: falls against whole episodes).
+    ``of_mean``: the move of the mean over preferences instead, the score that ranks a run's networks."""
+    steps, values = learning_curve(run)
+    later = values[steps > after]
+    return float(np.abs(np.diff(later.mean(1) if of_mean else later, axis=0)).mean())
+
+
+def rescoring_gap(runs: list[dict]) -> float | None:
+    """Mean |periodic − validation| over the shortlisted networks of runs chosen by validation episodes: how much
+    one network's score changes when it is played again (Chapter 6); None where no run recorded a selection."""
+    gaps = [abs(c["periodic"] - c["validation"]) for r in runs for c in r["results"].get("selection", {}).get(
+        "candidates", [])]
+    return float(np.mean(gaps)) if gaps else None
+
+
 def mean_curve(runs: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     """Steps and the normalized return averaged over preferences and seeds (the shortest run's steps)."""
     curves = [learning_curve(r) for r in runs]

@@ -105,6 +105,19 @@ def test_transfer_table_is_mean_and_std_of_hv_and_eum():
     assert lines[4] == "| one | 1 | 5.0 | 0.50 | – |"  # one seed has no spread
 
 
+def test_evaluation_swing_is_the_mean_move_between_checks_after_the_start():
+    history = [{"step": k * 5000, "scalar_return": [v, 2 * v]} for k, v in enumerate([9.0, 0.0, 1.0, 0.0, 0.5])]
+    run = {"results": {"history": history, "test": {"random_score": [0.0, 0.0], "expert_score": [1.0, 2.0]}}}
+    assert report.evaluation_swing(run, after=0) == pytest.approx((1 + 1 + 0.5) / 3)  # the step-0 jump is left out
+    assert report.evaluation_swing(run, after=10_000) == pytest.approx(0.5)
+    history[3]["scalar_return"] = [1.0, 0.0]  # the preferences move apart: their mean does not move
+    assert report.evaluation_swing(run, after=10_000, of_mean=True) == pytest.approx(0.0)
+    chosen = {"results": {"selection": {"candidates": [{"periodic": 0.9, "validation": 0.7},
+                                                       {"periodic": 0.5, "validation": 0.6}]}}}
+    assert report.rescoring_gap([chosen, {"results": {}}]) == pytest.approx(0.15)
+    assert report.rescoring_gap([{"results": {}}]) is None
+
+
 def sweep_run(seed, hv, eum, normalized):
     return {"provenance": {"seed": seed},
             "results": {"sweep": {"hv": hv, "eum": eum}, "test": {"normalized_return": normalized}}}
