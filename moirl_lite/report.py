@@ -420,6 +420,18 @@ def evaluation_swing(run: dict, after: int = 20_000, of_mean: bool = False) -> f
     return float(np.abs(np.diff(later.mean(1) if of_mean else later, axis=0)).mean())
 
 
+def averaged_actor_effect(plain: dict, averaged: dict) -> dict:
+    """One training, two actors evaluated: a run and its ``--actor-average`` twin (Chapter 6). ``swing`` is each
+    one's :func:`evaluation_swing`, ``cut`` the share of it the average removes, ``held_out`` each one's held-out
+    returns per preference (the periodic rule's network). Raises ``ValueError`` if the loss logs differ: then the
+    two runs did not train alike and the comparison means nothing."""
+    if plain["results"]["losses"] != averaged["results"]["losses"]:
+        raise ValueError("the two runs' loss logs differ: they are not one training evaluated twice")
+    swing = [evaluation_swing(r) for r in (plain, averaged)]
+    held_out = [normalized([r], "periodic")[0] for r in (plain, averaged)]
+    return {"swing": swing, "cut": 1 - swing[1] / swing[0], "held_out": held_out}
+
+
 def rescoring_gap(runs: list[dict]) -> float | None:
     """Mean |periodic − validation| over the shortlisted networks of runs chosen by validation episodes: how much
     one network's score changes when it is played again (Chapter 6); None where no run recorded a selection."""

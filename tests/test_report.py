@@ -118,6 +118,20 @@ def test_evaluation_swing_is_the_mean_move_between_checks_after_the_start():
     assert report.rescoring_gap([{"results": {}}]) is None
 
 
+def test_averaged_actor_effect_compares_two_actors_of_one_training_only():
+    test = {"random_score": [0.0], "expert_score": [1.0]}
+    run = lambda values, held: {"results": {
+        "history": [{"step": 30_000 + 5000 * k, "scalar_return": [v]} for k, v in enumerate(values)],
+        "test": dict(test, normalized_return=[held]), "losses": [[1000, {"critic_loss": 1.0}]]}}
+    plain, averaged = run([0.0, 1.0, 0.0], 0.5), run([0.25, 0.75, 0.25], 0.75)
+    effect = report.averaged_actor_effect(plain, averaged)
+    assert effect["swing"] == pytest.approx([1.0, 0.5]) and effect["cut"] == pytest.approx(0.5)
+    np.testing.assert_allclose(effect["held_out"], [[0.5], [0.75]])
+    averaged["results"]["losses"] = [[1000, {"critic_loss": 2.0}]]  # trained otherwise
+    with pytest.raises(ValueError, match="not one training"):
+        report.averaged_actor_effect(plain, averaged)
+
+
 def sweep_run(seed, hv, eum, normalized):
     return {"provenance": {"seed": seed},
             "results": {"sweep": {"hv": hv, "eum": eum}, "test": {"normalized_return": normalized}}}
