@@ -420,6 +420,14 @@ def evaluation_swing(run: dict, after: int = 20_000, of_mean: bool = False) -> f
     return float(np.abs(np.diff(later.mean(1) if of_mean else later, axis=0)).mean())
 
 
+def periodic_mean(run: dict, after: int = 20_000) -> float:
+    """The normalized return of the periodic evaluations after step ``after``, averaged over them and the
+    preferences: how well a run plays over its training, not only at its best network (Chapter 6, A.7's MOIQ
+    against IQ-Learn, whose Table 5 cells are each run's best)."""
+    steps, values = learning_curve(run)
+    return float(values[steps > after].mean())
+
+
 def averaged_actor_effect(plain: dict, averaged: dict) -> dict:
     """One training, two actors evaluated: a run and its ``--actor-average`` twin (Chapter 6). ``swing`` is each
     one's :func:`evaluation_swing`, ``cut`` the share of it the average removes, ``held_out`` each one's held-out

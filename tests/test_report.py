@@ -112,6 +112,7 @@ def test_evaluation_swing_is_the_mean_move_between_checks_after_the_start():
     assert report.evaluation_swing(run, after=10_000) == pytest.approx(0.5)
     history[3]["scalar_return"] = [1.0, 0.0]  # the preferences move apart: their mean does not move
     assert report.evaluation_swing(run, after=10_000, of_mean=True) == pytest.approx(0.0)
+    assert report.periodic_mean(run, after=10_000) == pytest.approx((1.0 + 0.0 + 0.5 + 0.5) / 4)  # steps 15 k, 20 k
     chosen = {"results": {"selection": {"candidates": [{"periodic": 0.9, "validation": 0.7},
                                                        {"periodic": 0.5, "validation": 0.6}]}}}
     assert report.rescoring_gap([chosen, {"results": {}}]) == pytest.approx(0.15)
