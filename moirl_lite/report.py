@@ -355,6 +355,17 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None 
     return "\n".join(rows)
 
 
+def iqm_apart(a: np.ndarray, b: np.ndarray, reps: int | None = None, seed: int = 0) -> bool:
+    """Whether two rows' 95 % bootstrap intervals of the IQM (:func:`iqm_table`'s) do not overlap, so that which
+    one is ahead is more than the seeds' spread (Chapter 6.7, MOIQ against IQ-Learn)."""
+    from .config import budget
+    from .metrics import iqm_interval
+
+    reps = budget(2000, 200) if reps is None else reps
+    (lo_a, hi_a), (lo_b, hi_b) = (iqm_interval(v, reps=reps, seed=seed) for v in (a, b))
+    return lo_a > hi_b or lo_b > hi_a
+
+
 def loss_table(runs: dict[str, dict | None], first: int = 5_000) -> str:
     """What a run's critic did (Chapter 6's diagnosis): per row, the IQ objective's value term at step ``first``
     and at the last logged update, and there the actor and critic losses (actor loss ≈ −Q, so it tracks the

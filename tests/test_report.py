@@ -249,3 +249,11 @@ def test_the_periodic_rules_test_is_read_from_runs_with_and_without_a_selection(
     np.testing.assert_allclose(report.normalized([plain, chosen]), [[0.9, 0.5], [0.8, 0.7]])
     np.testing.assert_allclose(report.selected([plain, chosen]), [[0.8, 0.7]])
     assert report.selected([plain]) is None and report.normalized(None, "periodic") is None
+
+
+def test_iqm_apart_only_where_the_intervals_do_not_overlap():
+    high, low = np.full((3, 3), 0.9), np.full((3, 3), 0.3)
+    high[0, 0], low[0, 0] = 1.0, 0.2  # some spread to resample
+    assert report.iqm_apart(high, low, reps=50) and report.iqm_apart(low, high, reps=50)
+    spread = np.array([[0.1, 0.5, 0.9], [0.3, 0.7, 1.0], [0.2, 0.6, 0.8]])
+    assert not report.iqm_apart(spread, spread[::-1] + 0.05, reps=50)  # within the seeds' spread
