@@ -39,11 +39,21 @@ def test_sweep_files_reproduce_the_old_scripts(toml, fixture, pattern):
 
 def test_the_ablations_are_the_old_scripts_optional_jobs():
     jobs = sweep.load(ROOT / "experiments/mujoco.toml")
-    later = ("300k", "absorbing", "width", "demos", "consensus", "vector_reg", "a7")  # added after the scripts
+    later = ("300k", "absorbing", "width", "demos", "consensus", "vector_reg", "a7", "ant/")  # added after the scripts
     chosen = [j.argv for j in jobs if j.optional and not any(k in j.name for k in later)]
     assert chosen == old_jobs("mujoco_ablations")
     continued = sweep.select(jobs, "hopper/moiq_beta5_300k_seed1")[0]  # the old script's `cp` of the 100k checkpoint
     assert continued.start_from == "runs/mujoco/hopper/moiq_beta5_seed1/checkpoint.pt"
+
+
+def test_mo_ant_learners_are_optional_and_in_a7s_setting():
+    jobs = [j for j in sweep.load(ROOT / "experiments/mujoco.toml") if j.name.startswith("ant/")]
+    assert jobs and all(j.optional for j in jobs)  # a default sweep needs no Mo-Ant demonstrations
+    moiq = sweep.select(jobs, "ant/a7/moiq_beta5_seed0")[0]
+    hopper = sweep.select(sweep.load(ROOT / "experiments/mujoco.toml"), "hopper/a7/moiq_beta5_seed0")[0]
+    for flag in ("--steps", "--regularizer", "--select-episodes", "--beta", "--config"):
+        assert moiq.flag(flag) == hopper.flag(flag), flag
+    assert len(jobs) == 3 * (3 + 3 + 1) + 3 * 3  # a7 learners, IQ per preference, BC; transfer sweeps
 
 
 def test_paper_full_covers_five_tasks_and_five_seeds():
