@@ -357,7 +357,7 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None 
 
 def iqm_apart(a: np.ndarray, b: np.ndarray, reps: int | None = None, seed: int = 0) -> bool:
     """Whether two rows' 95 % bootstrap intervals of the IQM (:func:`iqm_table`'s) do not overlap, so that which
-    one is ahead is more than the seeds' spread (Chapter 6.7, MOIQ against IQ-Learn)."""
+    one is ahead is more than the seeds' spread (Chapter 6.4, MOIQ against IQ-Learn at 300 k steps in all)."""
     from .config import budget
     from .metrics import iqm_interval
 

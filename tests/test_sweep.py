@@ -47,10 +47,11 @@ def test_the_ablations_are_the_old_scripts_optional_jobs():
 
 
 def test_mo_ant_learners_are_optional_and_in_a7s_setting():
-    jobs = [j for j in sweep.load(ROOT / "experiments/mujoco.toml") if j.name.startswith("ant/")]
+    every = sweep.load(ROOT / "experiments/mujoco.toml")
+    jobs = [j for j in every if j.name.startswith("ant/")]
     assert jobs and all(j.optional for j in jobs)  # a default sweep needs no Mo-Ant demonstrations
     moiq = sweep.select(jobs, "ant/a7/moiq_beta5_seed0")[0]
-    hopper = sweep.select(sweep.load(ROOT / "experiments/mujoco.toml"), "hopper/a7/moiq_beta5_seed0")[0]
+    hopper = sweep.select(every, "hopper/a7/moiq_beta5_seed0")[0]
     for flag in ("--steps", "--regularizer", "--select-episodes", "--beta", "--config"):
         assert moiq.flag(flag) == hopper.flag(flag), flag
     assert len(jobs) == 3 * (3 + 3 + 1) + 3 * 3  # a7 learners, IQ per preference, BC; transfer sweeps
