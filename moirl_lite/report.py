@@ -366,6 +366,87 @@ def iqm_apart(a: np.ndarray, b: np.ndarray, reps: int | None = None, seed: int =
     return lo_a > hi_b or lo_b > hi_a
 
 
+def moiq_level(task: str) -> np.ndarray:
+    """The level MOIQ's held-out cell should reach per preference: 0.9, or the paper's Table 5 cell less 0.1
+    where that is lower (Chapter 6.4)."""
+    return np.minimum(0.9, np.asarray(PAPER_TABLE5[task]["MOIQ"]) - 0.1)
+
+
+def below_level(values: np.ndarray, task: str, prefs) -> list[str]:
+    """The preferences whose mean over seeds is below :func:`moiq_level` (empty: every one reaches it)."""
+    return [str(w) for w, v, bar in zip(prefs, np.mean(values, axis=0), moiq_level(task)) if v < bar]
+
+
+def level_table(runs: dict[str, list[dict]], prefs: dict[str, list]) -> tuple[str, dict[str, str]]:
+    """MOIQ's held-out cells against :func:`moiq_level` on every task (Chapter 6.4), one row per rule of choosing
+    the network: the periodic evaluations' (every run) and validation episodes' (the runs that recorded one).
+
+    Returns the Markdown and, per task, a verdict by the validation rule where a run has it, else the periodic."""
+    rows = ["| task | rule | seeds | held-out, per preference | level | paper (Table 5) | below the level on |",
+            "|---|---|---|---|---|---|---|"]
+    verdicts = {}
+    for task, task_runs in runs.items():
+        level, paper = per_pref([moiq_level(task)]), ", ".join(map(str, PAPER_TABLE5[task]["MOIQ"]))
+        for rule, values in (("periodic", normalized(task_runs, "periodic")), ("validation", selected(task_runs))):
+            if values is None:
+                continue
+            low = below_level(values, task, prefs[task])
+            rows.append(f"| {TITLE.get(task, task)} | {rule} | {len(values)} | {per_pref(values)} | {level} | "
+                        f"{paper} | {', '.join(low) or 'none'} |")
+            seeds = f"{len(values)} seed{'s' if len(values) > 1 else ''}, {rule} rule"
+            verdicts[task] = (f"reaches the level on every preference ({seeds})" if not low
+                              else f"is below the level on {', '.join(low)} ({seeds})")
+    return "\n".join(rows), verdicts
+
+
+def _nmi(run: dict, protocol: str) -> float | None:
+    """A run's NMI by one of Chapter 5's protocols, ``sampled`` or ``mean action`` (None: not recorded)."""
+    block = run["results"]["disentanglement"]
+    block = block.get("sampled", block) if protocol == "sampled" else block.get("mean action")
+    return None if block is None else float(block["nmi"])
+
+
+def pa_table(pa: dict[str, list[dict]], moiq: dict[str, list[dict] | None], prefs: dict[str, list]
+             ) -> tuple[str, dict[str, str]]:
+    """MOIQ-PA (low annotation) against fully labelled MOIQ of the same setting and seeds (Tables 1 and 2,
+    Chapter 6.4): per task, both held-out returns per preference (networks chosen by validation episodes where
+    every run has them), MOIQ's largest lead, and NMI under both of Chapter 5's protocols beside Table 1's.
+
+    Returns the Markdown and, per task, a verdict: whether NMI reaches the paper's less 0.1 under each protocol
+    and whether the return is within 0.1 of MOIQ's on every preference."""
+    rows = ["| task | seeds | MOIQ-PA | MOIQ, same seeds | MOIQ's largest lead | NMI sampled / mean action "
+            "| paper NMI |", "|---|---|---|---|---|---|---|"]
+    verdicts = {}
+    for task, runs in pa.items():
+        seeds = {r["provenance"]["seed"] for r in runs}
+        labelled = [r for r in moiq.get(task) or [] if r["provenance"]["seed"] in seeds]
+        ours, paper_nmi = _validated(runs), PAPER_TABLE1[task][0]
+        nmi = {p: [v for r in runs if (v := _nmi(r, p)) is not None] for p in ("sampled", "mean action")}
+        reach = [p for p, v in nmi.items() if v and np.mean(v) >= paper_nmi - 0.1]
+        said = (f"NMI reaches the paper's less 0.1 by {' and '.join(reach)}" if reach
+                else "NMI is below the paper's less 0.1 by every protocol recorded")
+        moiq_cell, lead_cell = "not run", "–"
+        if labelled:
+            theirs = _validated(labelled)
+            lead = np.mean(theirs, axis=0) - np.mean(ours, axis=0)
+            moiq_cell, lead_cell = per_pref(theirs), f"{lead.max():.2f}"
+            behind = [str(w) for w, g in zip(prefs[task], lead) if g > 0.1]
+            said += ("; the return is within 0.1 of MOIQ's on every preference" if not behind
+                     else f"; the return is more than 0.1 below MOIQ's on {', '.join(behind)}")
+        else:
+            said += "; fully labelled MOIQ of these seeds has not run"
+        nmi_cell = " / ".join(f"{np.mean(v):.2f}" if v else "not recorded" for v in nmi.values())
+        rows.append(f"| {TITLE.get(task, task)} | {len(runs)} | {per_pref(ours)} | {moiq_cell} | {lead_cell} | "
+                    f"{nmi_cell} | {paper_nmi} |")
+        verdicts[task] = said
+    return "\n".join(rows), verdicts
+
+
+def _validated(runs: list[dict]) -> np.ndarray:
+    """Held-out returns of the networks validation episodes chose where every run has one, else the periodic's."""
+    return selected(runs) if all("selection" in r["results"] for r in runs) else normalized(runs)
+
+
 def loss_table(runs: dict[str, dict | None], first: int = 5_000) -> str:
     """What a run's critic did (Chapter 6's diagnosis): per row, the IQ objective's value term at step ``first``
     and at the last logged update, and there the actor and critic losses (actor loss ≈ −Q, so it tracks the

@@ -257,3 +257,48 @@ def test_iqm_apart_only_where_the_intervals_do_not_overlap():
     assert report.iqm_apart(high, low, reps=50) and report.iqm_apart(low, high, reps=50)
     spread = np.array([[0.1, 0.5, 0.9], [0.3, 0.7, 1.0], [0.2, 0.6, 0.8]])
     assert not report.iqm_apart(spread, spread[::-1] + 0.05, reps=50)  # within the seeds' spread
+
+
+def test_moiq_level_is_the_lower_of_0_9_and_the_papers_cell_less_0_1():
+    assert np.allclose(report.moiq_level("walker"), [0.89, 0.69, 0.75])  # paper 0.99, 0.79, 0.85
+    prefs = [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]
+    assert report.below_level(np.array([[0.9, 0.7, 0.74], [0.88, 0.7, 0.76]]), "walker", prefs) == []
+    assert report.below_level(np.array([[0.8, 0.9, 0.9]]), "walker", prefs) == ["[0.9, 0.1]"]
+
+
+def labelled_run(seed, test, nmi=None, mean_action_nmi=None, chosen=None):
+    results = {"test": {"normalized_return": test}}
+    if chosen is not None:  # chosen by validation episodes; the periodic rule's test stays in "test"
+        results = {"test": {"normalized_return": chosen}, "selection": {"periodic_best_test": test}}
+    if nmi is not None:
+        results["disentanglement"] = {"nmi": nmi, "ent": 0.1, "confusion": []}
+        if mean_action_nmi is not None:
+            results["disentanglement"]["mean action"] = {"nmi": mean_action_nmi, "ent": 0.1}
+    return {"results": results, "provenance": {"seed": seed}}
+
+
+def test_pa_table_compares_with_labelled_moiq_of_the_same_seeds_by_both_protocols():
+    prefs = {"walker": [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]}
+    pa = {"walker": [labelled_run(1, [0.5, 0.5, 0.5], nmi=0.9, mean_action_nmi=0.5, chosen=[0.85, 0.8, 0.6])]}
+    moiq = {"walker": [labelled_run(0, [0.0, 0.0, 0.0], chosen=[0.0, 0.0, 0.0]),  # another seed: not compared
+                       labelled_run(1, [0.5, 0.5, 0.5], chosen=[0.9, 0.85, 0.9])]}
+    table, verdict = report.pa_table(pa, moiq, prefs)
+    assert "| Mo-Walker | 1 | 0.85, 0.80, 0.60 | 0.90, 0.85, 0.90 | 0.30 | 0.90 / 0.50 | 0.97 |" in table
+    assert verdict["walker"] == ("NMI reaches the paper's less 0.1 by sampled; the return is more than 0.1 "
+                                 "below MOIQ's on [0.1, 0.9]")
+    old = {"walker": [labelled_run(1, [0.9, 0.8, 0.85], nmi=0.5)]}  # before both protocols were recorded
+    table, verdict = report.pa_table(old, {}, prefs)
+    assert "0.50 / not recorded" in table
+    assert verdict["walker"] == ("NMI is below the paper's less 0.1 by every protocol recorded; fully labelled "
+                                 "MOIQ of these seeds has not run")
+
+
+def test_level_table_rows_per_rule_and_the_verdict_by_validation_where_recorded():
+    prefs = {"walker": [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]], "hopper": [[0.8, 0.1, 0.1]] * 3}
+    runs = {"walker": [labelled_run(0, [0.8, 0.8, 0.8]), labelled_run(1, [0.5, 0.5, 0.5], chosen=[0.9, 0.7, 0.8])],
+            "hopper": [labelled_run(0, [0.7, 1.2, 0.9])]}  # level 0.74, 0.9, 0.87
+    table, verdict = report.level_table(runs, prefs)
+    assert "| Mo-Walker | periodic | 2 | 0.65, 0.65, 0.65 | 0.89, 0.69, 0.75 |" in table
+    assert "| Mo-Walker | validation | 1 | 0.90, 0.70, 0.80 |" in table
+    assert verdict["walker"] == "reaches the level on every preference (1 seed, validation rule)"
+    assert verdict["hopper"] == "is below the level on [0.8, 0.1, 0.1] (1 seed, periodic rule)"
