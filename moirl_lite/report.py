@@ -443,8 +443,9 @@ def pa_table(pa: dict[str, list[dict]], moiq: dict[str, list[dict] | None], pref
 
 
 def _validated(runs: list[dict]) -> np.ndarray:
-    """Held-out returns of the networks validation episodes chose where every run has one, else the periodic's."""
-    return selected(runs) if all("selection" in r["results"] for r in runs) else normalized(runs)
+    """Held-out returns of the networks validation episodes chose where every run has one, else the periodic
+    rule's for every run (one rule for all, never a mix)."""
+    return selected(runs) if all("selection" in r["results"] for r in runs) else normalized(runs, "periodic")
 
 
 def loss_table(runs: dict[str, dict | None], first: int = 5_000) -> str:

@@ -302,3 +302,11 @@ def test_level_table_rows_per_rule_and_the_verdict_by_validation_where_recorded(
     assert "| Mo-Walker | validation | 1 | 0.90, 0.70, 0.80 |" in table
     assert verdict["walker"] == "reaches the level on every preference (1 seed, validation rule)"
     assert verdict["hopper"] == "is below the level on [0.8, 0.1, 0.1] (1 seed, periodic rule)"
+
+
+def test_pa_table_reads_one_rule_for_every_run_it_compares():
+    prefs = {"walker": [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]]}
+    pa = {"walker": [labelled_run(0, [0.5, 0.5, 0.5], nmi=0.9), labelled_run(1, [0.7, 0.7, 0.7], nmi=0.9,
+                                                                             chosen=[0.9, 0.9, 0.9])]}
+    table, _ = report.pa_table(pa, {}, prefs)
+    assert "| Mo-Walker | 2 | 0.60, 0.60, 0.60 |" in table  # the periodic rule for both, not 0.70
