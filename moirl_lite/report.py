@@ -521,6 +521,15 @@ def periodic_mean(run: dict, after: int = 20_000) -> float:
     return float(values[steps > after].mean())
 
 
+def periodic_by_part(run: dict, parts: int = 3) -> np.ndarray:
+    """The periodic evaluations' normalized return, averaged over preferences and the checks in each of
+    ``parts`` equal spans of the run's steps (Chapter 6): whether a run still improves at the end of its budget,
+    or plays no better in its last span than in the one before."""
+    steps, values = learning_curve(run)
+    edges = np.linspace(0, steps.max(), parts + 1)
+    return np.array([values[(steps > lo) & (steps <= hi)].mean() for lo, hi in zip(edges[:-1], edges[1:])])
+
+
 def averaged_actor_effect(plain: dict, averaged: dict) -> dict:
     """One training, two actors evaluated: a run and its ``--actor-average`` twin (Chapter 6). ``swing`` is each
     one's :func:`evaluation_swing`, ``cut`` the share of it the average removes, ``held_out`` each one's held-out

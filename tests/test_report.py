@@ -119,6 +119,14 @@ def test_evaluation_swing_is_the_mean_move_between_checks_after_the_start():
     assert report.rescoring_gap([{"results": {}}]) is None
 
 
+def test_periodic_by_part_averages_the_checks_of_each_span_of_the_run():
+    values = [0.0, 0.2, 0.4, 0.6, 0.9, 0.9]  # checks at 5 k ... 30 k: spans (0, 10 k], (10 k, 20 k], (20 k, 30 k]
+    history = [{"step": 5000 * (k + 1), "scalar_return": [v, 2 * v]} for k, v in enumerate(values)]
+    run = {"results": {"history": history, "test": {"random_score": [0.0, 0.0], "expert_score": [1.0, 2.0]}}}
+    assert report.periodic_by_part(run) == pytest.approx([0.1, 0.5, 0.9])
+    assert report.periodic_by_part(run, parts=2) == pytest.approx([0.2, 0.8])
+
+
 def test_averaged_actor_effect_compares_two_actors_of_one_training_only():
     test = {"random_score": [0.0], "expert_score": [1.0]}
     run = lambda values, held: {"results": {
