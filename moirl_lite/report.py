@@ -355,12 +355,15 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None 
     return "\n".join(rows)
 
 
-def iqm_apart(a: np.ndarray, b: np.ndarray, reps: int | None = None, seed: int = 0) -> bool:
+def iqm_apart(a: np.ndarray, b: np.ndarray, reps: int | None = None, seed: int = 0) -> bool | None:
     """Whether two rows' 95 % bootstrap intervals of the IQM (:func:`iqm_table`'s) do not overlap, so that which
-    one is ahead is more than the seeds' spread (Chapter 6.4, MOIQ against IQ-Learn at 300 k steps in all)."""
+    one is ahead is more than the seeds' spread (Chapter 6.4, MOIQ against IQ-Learn at 300 k steps in all).
+    None where a row has one run: it has no interval (as :func:`iqm_table` shows it)."""
     from .config import budget
     from .metrics import iqm_interval
 
+    if min(len(a), len(b)) < 2:
+        return None
     reps = budget(2000, 200) if reps is None else reps
     (lo_a, hi_a), (lo_b, hi_b) = (iqm_interval(v, reps=reps, seed=seed) for v in (a, b))
     return lo_a > hi_b or lo_b > hi_a

@@ -267,6 +267,7 @@ def test_iqm_apart_only_where_the_intervals_do_not_overlap():
     assert report.iqm_apart(high, low, reps=50) and report.iqm_apart(low, high, reps=50)
     spread = np.array([[0.1, 0.5, 0.9], [0.3, 0.7, 1.0], [0.2, 0.6, 0.8]])
     assert not report.iqm_apart(spread, spread[::-1] + 0.05, reps=50)  # within the seeds' spread
+    assert report.iqm_apart(high[:1], low, reps=50) is None  # one run has no interval
 
 
 def test_moiq_level_is_the_lower_of_0_9_and_the_papers_cell_less_0_1():
