@@ -2,7 +2,7 @@
 with the settings of our experts, scored as our experts are (Chapter 6.2, issue 27).
 
     python benchmarks/crosscheck_sac.py [--task ant] [--preference 0.9,0.1] [--steps 100000] [--impl sbx]
-        [--results results/bench/sac_crosscheck_ant.json]
+        [--reward gymnasium] [--results results/bench/sac_crosscheck_ant.json]
 
 Our Mo-Ant experts (``configs/mujoco/expert_legged.json``: 256×256, batch 256, learning rate 3e-4, 5 000 random
 steps, a learned temperature starting at 0.2 with target entropy −|A|, τ = 0.005, γ = 0.99, one update per step)
@@ -10,7 +10,9 @@ kept the network of step 5 000 and never walked in 300 k steps. This trains the 
 settings on the same ``PreferenceEnv`` and, every ``--eval-every`` steps, plays its mean action for
 ``--episodes`` episodes from the reset seeds our evaluations use, recording ωᵀR, the vector return, the length
 and the forward speed. If it walks where ours stood, the fault is in our SAC; if it stands too, in the task
-or the budget. SB3 and SBX are optional (``pip install -r requirements-bench.txt``).
+or the budget. ``--reward gymnasium`` trains on the robot's own gymnasium reward instead of ωᵀr (Ant-v5:
+v_x + 1 − 0.5‖a‖² − contact cost) and still scores ωᵀR: if SAC walks on that reward and not on ωᵀr, the
+fault is in the task's reward. SB3 and SBX are optional (``pip install -r requirements-bench.txt``).
 """
 
 from __future__ import annotations
@@ -23,6 +25,19 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PERIODIC_SEED = 10_000  # the first reset seed of our periodic evaluations (moirl_lite.evaluate.evaluate)
+GYMNASIUM_TERMS = ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # v5's reward, in info
+
+
+def gymnasium_reward(env):
+    """``env`` trained on the gymnasium robot's own reward (the sum of its v5 terms), not on ωᵀr."""
+    import gymnasium as gym
+
+    class GymnasiumReward(gym.Wrapper):
+        def step(self, action):
+            obs, _, terminated, truncated, info = self.env.step(action)
+            return obs, float(sum(info.get(k, 0.0) for k in GYMNASIUM_TERMS)), terminated, truncated, info
+
+    return GymnasiumReward(env)
 
 
 def one_thread() -> None:
@@ -60,6 +75,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eval-every", type=int, default=5_000)
     ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--reward", choices=["preference", "gymnasium"], default="preference",
+                    help="train on ωᵀr (default) or on the robot's own gymnasium reward; both are scored by ωᵀR")
     ap.add_argument("--results", help="write the learning curve here (JSON with provenance)")
     args = ap.parse_args()
     one_thread()
@@ -87,6 +104,8 @@ def main() -> None:
 
     env_id = LOCOMOTION[args.task][0]
     env, eval_env = (PreferenceEnv(make_env(env_id), preference) for _ in range(2))  # checks ω's length
+    if args.reward == "gymnasium":
+        env = gymnasium_reward(env)
     start, git, history = time.perf_counter(), git_commit(), []
     bar = tqdm(total=args.steps, desc=f"{args.impl} SAC {args.task}", unit="step", mininterval=30)
 
@@ -109,8 +128,8 @@ def main() -> None:
           f"fastest evaluation {max(row['speed'] for row in history):.2f} m/s")
     if args.results:
         command = ["python", "benchmarks/crosscheck_sac.py", *sys.argv[1:]]
-        write_results(args.results, {"env_id": env_id, "preference": preference.tolist(), "history": history,
-                                     "best_step": best["step"]},
+        write_results(args.results, {"env_id": env_id, "preference": preference.tolist(), "reward": args.reward,
+                                     "history": history, "best_step": best["step"]},
                       provenance(vars(args), args.seed, time.perf_counter() - start, command, git=git))
 
 
