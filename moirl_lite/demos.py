@@ -239,6 +239,7 @@ def collect_demonstrations(policy, env_id: str, preference, episodes: int = 10, 
         while True:
             act = np.asarray(policy(obs, w), dtype=np.float32)
             next_obs, _, terminated, truncated, info = env.step(act)
+            truncated = truncated and not terminated  # a fall on the time limit's last step is still a fall
             for k, v in (("obs", obs), ("act", act), ("reward", info["vector_reward"]), ("next_obs", next_obs),
                          ("terminated", terminated), ("truncated", truncated)):
                 steps[k].append(v)

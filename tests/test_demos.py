@@ -32,6 +32,19 @@ def test_collected_trajectories_are_consistent(demos):
     np.testing.assert_array_equal(demos.preference_index([[0.9, 0.1], [0.1, 0.9]]), [0, 0, 0, 1, 1])
 
 
+def test_an_episode_that_ends_on_the_time_limit_is_terminated(monkeypatch):
+    # gymnasium's TimeLimit reports truncated too when the last allowed step is terminal (a Mo-Walker fall at
+    # step 1 000 did): the step is recorded as terminated only, and the set is valid
+    from moirl_lite.envs import preference
+
+    length = collect_demonstrations(policy, ENV_ID, [0.9, 0.1], episodes=1).lengths[0]
+    make = preference.make_env
+    monkeypatch.setattr(preference, "make_env", lambda env_id: make(env_id, max_episode_steps=int(length)))
+    cut = collect_demonstrations(policy, ENV_ID, [0.9, 0.1], episodes=1)
+    assert cut.lengths.tolist() == [length]
+    assert cut.terminated[-1] and not cut.truncated.any()
+
+
 def test_round_trip_is_exact(demos, tmp_path):
     path = demos.save(tmp_path / "d.npz")
     back = Demonstrations.load(path, env_id=ENV_ID, reward_dim=2, obs_dim=2, act_dim=2)
