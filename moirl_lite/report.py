@@ -380,13 +380,16 @@ def below_level(values: np.ndarray, task: str, prefs) -> list[str]:
     return [str(w) for w, v, bar in zip(prefs, np.mean(values, axis=0), moiq_level(task)) if v < bar]
 
 
-def level_table(runs: dict[str, list[dict]], prefs: dict[str, list]) -> tuple[str, dict[str, str]]:
+def level_table(runs: dict[str, list[dict]], prefs: dict[str, list], setting: str = "",
+                header: bool = True) -> tuple[str, dict[str, str]]:
     """MOIQ's held-out cells against :func:`moiq_level` on every task (Chapter 6.4), one row per rule of choosing
     the network: the periodic evaluations' (every run) and validation episodes' (the runs that recorded one).
+    ``setting`` names a variant in the rule column ("validation, averaged actor"); ``header=False`` gives its
+    rows alone, to follow another table's.
 
     Returns the Markdown and, per task, a verdict by the validation rule where a run has it, else the periodic."""
     rows = ["| task | rule | seeds | held-out, per preference | level | paper (Table 5) | below the level on |",
-            "|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|"] if header else []
     verdicts = {}
     for task, task_runs in runs.items():
         level, paper = per_pref([moiq_level(task)]), ", ".join(map(str, PAPER_TABLE5[task]["MOIQ"]))
@@ -394,7 +397,8 @@ def level_table(runs: dict[str, list[dict]], prefs: dict[str, list]) -> tuple[st
             if values is None:
                 continue
             low = below_level(values, task, prefs[task])
-            rows.append(f"| {TITLE.get(task, task)} | {rule} | {len(values)} | {per_pref(values)} | {level} | "
+            label = f"{rule}, {setting}" if setting else rule
+            rows.append(f"| {TITLE.get(task, task)} | {label} | {len(values)} | {per_pref(values)} | {level} | "
                         f"{paper} | {', '.join(low) or 'none'} |")
             seeds = f"{len(values)} seed{'s' if len(values) > 1 else ''}, {rule} rule"
             verdicts[task] = (f"reaches the level on every preference ({seeds})" if not low

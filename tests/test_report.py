@@ -313,6 +313,9 @@ def test_level_table_rows_per_rule_and_the_verdict_by_validation_where_recorded(
     assert "| Mo-Walker | validation | 1 | 0.90, 0.70, 0.80 |" in table
     assert verdict["walker"] == "reaches the level on every preference (1 seed, validation rule)"
     assert verdict["hopper"] == "is below the level on [0.8, 0.1, 0.1] (1 seed, periodic rule)"
+    rows, _ = report.level_table({"walker": runs["walker"]}, prefs, setting="averaged actor", header=False)
+    assert rows.splitlines()[0].startswith("| Mo-Walker | periodic, averaged actor | 2 |")
+    assert "| validation, averaged actor | 1 |" in rows and "|---|" not in rows
 
 
 def test_pa_table_reads_one_rule_for_every_run_it_compares():
