@@ -369,6 +369,30 @@ def iqm_apart(a: np.ndarray, b: np.ndarray, reps: int | None = None, seed: int =
     return lo_a > hi_b or lo_b > hi_a
 
 
+def cross_scores(vector_returns, labels, prefs) -> np.ndarray:
+    """Each demonstrator's gait scored by every training preference: entry (i, j) is the mean ω_jᵀR over the
+    episodes labelled ω_i. Normalized return takes the diagonal as its 1; an entry above its column's diagonal
+    is another expert's gait that does better on ω_j than ω_j's own expert, so no reward makes every expert
+    optimal for its ω, as Eq. 5's consensus assumes (Chapter 6.2)."""
+    R, labels, W = np.asarray(vector_returns, float), np.asarray(labels, float), np.asarray(prefs, float)
+    rows = []
+    for w in W:
+        mine = np.all(np.isclose(labels, w), axis=1)
+        if not mine.any():
+            raise ValueError(f"No episode is labelled {w.tolist()}.")
+        rows.append((R[mine] @ W.T).mean(0))
+    return np.array(rows)
+
+
+def dominated(scores: np.ndarray) -> list[tuple[int, int, float]]:
+    """The (j, i, ratio) of :func:`cross_scores` where expert i's gait beats expert j on ω_j, ratio M[i, j] / M[j, j]
+    (for a positive diagonal), largest gain first."""
+    M = np.asarray(scores, float)
+    found = [(j, i, M[i, j] / M[j, j]) for j in range(len(M)) for i in range(len(M))
+             if i != j and M[i, j] > M[j, j] and M[j, j] > 0]
+    return sorted(found, key=lambda f: -f[2])
+
+
 def moiq_level(task: str) -> np.ndarray:
     """The level MOIQ's held-out cell should reach per preference: 0.9, or the paper's Table 5 cell less 0.1
     where that is lower (Chapter 6.4)."""

@@ -324,3 +324,14 @@ def test_pa_table_reads_one_rule_for_every_run_it_compares():
                                                                              chosen=[0.9, 0.9, 0.9])]}
     table, _ = report.pa_table(pa, {}, prefs)
     assert "| Mo-Walker | 2 | 0.60, 0.60, 0.60 |" in table  # the periodic rule for both, not 0.70
+
+
+def test_cross_scores_score_every_gait_by_every_preference_and_find_a_dominated_expert():
+    prefs = [[0.8, 0.2], [0.2, 0.8]]
+    R = np.array([[10.0, 6.0], [12.0, 4.0], [1.0, 5.0], [1.0, 5.0]])  # two episodes per expert
+    M = report.cross_scores(R, [prefs[0]] * 2 + [prefs[1]] * 2, prefs)
+    np.testing.assert_allclose(M, [[8.8 + 1.0, 2.2 + 4.0], [0.8 + 1.0, 0.2 + 4.0]])
+    assert report.dominated(M) == [(1, 0, pytest.approx(6.2 / 4.2))]  # expert 0's gait beats expert 1 on ω_1
+    assert report.dominated(np.diag([3.0, 2.0])) == []
+    with pytest.raises(ValueError, match=r"No episode is labelled \[0.5, 0.5\]"):
+        report.cross_scores(R, [prefs[0]] * 4, [[0.5, 0.5]])
