@@ -535,6 +535,17 @@ def learning_curve(run: dict) -> tuple[np.ndarray, np.ndarray]:
     return steps, np.asarray(normalized_scores(scores, test["random_score"], test["expert_score"]))
 
 
+def kept_against_last(runs: list[dict]) -> dict:
+    """Where a run's kept network comes from: each run's best step, whether it is the first periodic evaluation,
+    and the mean over runs of the kept network's held-out cells beside the last evaluation's (Chapter 6.4).
+    A ranking by the mean over preferences can keep an early network that does little, when learning one gait
+    for every preference costs the others more than doing little does."""
+    first = [run["results"]["best"]["step"] == run["results"]["history"][0]["step"] for run in runs]
+    return {"steps": [run["results"]["best"]["step"] for run in runs], "first": first,
+            "kept": np.mean([run["results"]["test"]["normalized_return"] for run in runs], axis=0),
+            "last": np.mean([learning_curve(run)[1][-1] for run in runs], axis=0)}
+
+
 def evaluation_swing(run: dict, after: int = 20_000, of_mean: bool = False) -> float:
     """How far one periodic evaluation's normalized return moves from the last, on average over preferences and
     the evaluations after step ``after``: mean |Δ| between checks (Chapter 6: falls against whole episodes).

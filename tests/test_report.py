@@ -335,3 +335,18 @@ def test_cross_scores_score_every_gait_by_every_preference_and_find_a_dominated_
     assert report.dominated(np.diag([3.0, 2.0])) == []
     with pytest.raises(ValueError, match=r"No episode is labelled \[0.5, 0.5\]"):
         report.cross_scores(R, [prefs[0]] * 4, [[0.5, 0.5]])
+
+
+def test_kept_against_last_says_when_the_ranking_kept_the_first_network():
+    def run(best, scalar_returns):  # random scores 0, expert scores 10: normalized = return / 10
+        history = [{"step": 1000 * (k + 1), "scalar_return": r} for k, r in enumerate(scalar_returns)]
+        test = {"normalized_return": [v / 10 for v in scalar_returns[best]], "random_score": [0.0, 0.0],
+                "expert_score": [10.0, 10.0]}
+        return {"results": {"test": test, "history": history, "best": {"step": 1000 * (best + 1)}}}
+
+    early = run(0, [[1.0, 9.0], [10.0, -20.0]])  # mean 0.5 first, then -0.5: the ranking keeps the first
+    late = run(1, [[1.0, 1.0], [5.0, 5.0]])
+    out = report.kept_against_last([early, late])
+    assert out["steps"] == [1000, 2000] and out["first"] == [True, False]
+    np.testing.assert_allclose(out["kept"], [0.3, 0.7])
+    np.testing.assert_allclose(out["last"], [0.75, -0.75])
