@@ -142,6 +142,13 @@ def _learner_config(args) -> tuple[TrainConfig, list]:
     if args.preferences:
         overrides["preferences"] = _preferences(args.preferences)
     config = _config(args, **overrides)
+    if getattr(args, "trained_results", None):
+        if config.actor_average == 0:
+            raise ValueError("--trained-results is the trained actor's results beside its moving average's: "
+                             "give --actor-average too.")
+        config = replace(config, evaluate_trained=True)
+    elif config.evaluate_trained:
+        raise ValueError("evaluate_trained writes the trained actor's results to --trained-results: give it.")
     true_prefs = config.preferences
     if args.regime == "noisy":  # the learner is told Table 4's wrong preferences
         config = replace(config, preferences=annotation.label_preferences("noisy", true_prefs))
@@ -172,7 +179,8 @@ def _gail_config(args) -> tuple[dict, GAILConfig]:
                          f"{', '.join('--' + f.replace('_', '-') for f in GAIL_FLAGS)} and --config.")
     disentangle = ("--disentangle", args.disentangle if args.algo == "gail" else None)  # one preference: no NMI
     unsupported = [flag for flag, given in (("--actor-out", args.actor_out), disentangle,
-                                            ("--keep-paths", args.keep_paths)) if given]
+                                            ("--keep-paths", args.keep_paths),
+                                            ("--trained-results", args.trained_results)) if given]
     if unsupported:
         raise ValueError(f"--algo {args.algo} does not take {unsupported[0]} yet (its policy is a PPO model, "
                          "not an Actor).")
@@ -296,17 +304,25 @@ def cmd_train(args) -> dict:
     result, out = learn_from_demos(config, demos, run_dir=args.run_dir, progress=not args.no_progress,
                                    sweep=not args.no_sweep, keep_paths=args.keep_paths, true_preferences=true_prefs,
                                    test_episodes=args.test_episodes, expert_demos=all_demos)
-    out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
-    best = best_network(result)  # what the results' "best" scores and sweep describe
-    if args.disentangle:  # Table 1: NMI/ENT of the best network's episodes, classified by a net fitted to all demos
-        classifier = train_classifier(all_demos, true_prefs, seed=config.seed)  # seeded: one serves both protocols
-        nmi_of = lambda mean: actor_disentanglement(best, all_demos, config.preferences, true_prefs, args.disentangle,
-                                                    seed=config.seed, deterministic=mean, classifier=classifier)
-        out["disentanglement"] = {**nmi_of(False), "mean action": nmi_of(True)}  # sampled, and Chapter 5's other
-    if args.actor_out:
-        save_actor(best, args.actor_out, actor_meta(config))
-        out["actor_weights"] = weights_digest(best)  # which network the file holds (moirl_lite.replay)
-    return {"config": {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}, "results": out}
+    trained = out.pop("trained", None)
+    classifier = train_classifier(all_demos, true_prefs, seed=config.seed) if args.disentangle else None
+
+    def finish(result, out: dict, actor_out) -> dict:  # one actor's results: NMI/ENT and its saved network
+        out.update(regime=args.regime, annotated=int(demos.annotated.sum()), trajectories=int(demos.n_episodes))
+        best = best_network(result)  # what the results' "best" scores and sweep describe
+        if args.disentangle:  # Table 1: NMI/ENT of the best network's episodes, classified by a net fitted to all demos
+            nmi_of = lambda mean: actor_disentanglement(best, all_demos, config.preferences, true_prefs,
+                                                        args.disentangle, seed=config.seed, deterministic=mean,
+                                                        classifier=classifier)  # seeded: one serves both protocols
+            out["disentanglement"] = {**nmi_of(False), "mean action": nmi_of(True)}  # sampled, and Chapter 5's other
+        if actor_out:
+            save_actor(best, actor_out, actor_meta(config))
+            out["actor_weights"] = weights_digest(best)  # which network the file holds (moirl_lite.replay)
+        return out
+
+    block = {**config.to_dict(), "regime": args.regime, "true_preferences": true_prefs}
+    also = {args.trained_results: finish(result.trained, trained, args.trained_actor_out)} if trained else {}
+    return {"config": block, "results": finish(result, out, args.actor_out), "also": also}
 
 
 def _actor_and_demos(args):
@@ -425,6 +441,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--disentangle", type=int, default=0, metavar="EPISODES",
                    help="also report NMI/ENT (Table 1) from this many rollouts per preference")
     p.add_argument("--actor-out", dest="actor_out", help="save the best network here (.pt)")
+    p.add_argument("--trained-results", dest="trained_results",
+                   help="with --actor-average: also evaluate the actor being trained, and write its results here "
+                        "(the same training, scored as a run without the average would be)")
+    p.add_argument("--trained-actor-out", dest="trained_actor_out",
+                   help="save the trained actor's best network here (.pt; with --trained-results)")
     p.add_argument("--keep-paths", dest="keep_paths", action="store_true",
                    help="store one evaluation episode's observations per preference (small envs only)")
     p.set_defaults(func=cmd_train)
@@ -484,7 +505,8 @@ def parser() -> argparse.ArgumentParser:
 
 
 INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor"}
-OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results"}
+OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results",
+           "trained_results": "--trained-results", "trained_actor_out": "--trained-actor-out"}
 AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1}
 
 
@@ -496,6 +518,9 @@ def check_arguments(args) -> None:
         value = getattr(args, name, None)
         if value is not None and value < low:
             raise ValueError(f"--{name.replace('_', '-')} {value}: must be at least {low}.")
+    for flag, needs in (("trained_results", "results"), ("trained_actor_out", "trained_results")):
+        if getattr(args, flag, None) and not getattr(args, needs, None):
+            raise ValueError(f"--{flag.replace('_', '-')} needs --{needs.replace('_', '-')} as well.")
     if getattr(args, "seed", None) is not None and args.seed < 0:
         raise ValueError(f"--seed {args.seed}: must be at least 0.")
     inputs = {flag: check_input(getattr(args, name), flag) for name, flag in INPUTS.items() if getattr(args, name, None)}
@@ -537,8 +562,9 @@ def run(argv: list[str]) -> int:
     if args.results:
         block = provenance(config, config.get("seed"), time.perf_counter() - start,
                            ["python", "-m", "moirl_lite", *argv], git=git)
-        write_results(args.results, out["results"], block)
-        print(f"wrote {args.results}")
+        for path, results in {args.results: out["results"], **out.get("also", {})}.items():
+            write_results(path, results, block)
+            print(f"wrote {path}")
     return 0
 
 

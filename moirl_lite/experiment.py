@@ -6,6 +6,7 @@ Taught in Chapter 4.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -189,6 +190,8 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     With ``config.select_episodes`` > 0 the best network is the shortlist's best on validation episodes
     (:func:`select_network`), and ``selection`` in the results records each candidate's two scores and the
     held-out test of the network the periodic evaluations alone would have chosen (``periodic_best_test``).
+    With ``config.evaluate_trained`` the trained actor's track is scored the same way, as ``out["trained"]``
+    (``result.trained``), beside the averaged actor's (Chapter 6).
     """
     torch.set_num_threads(1)
     scored = demos if expert_demos is None else expert_demos
@@ -203,27 +206,36 @@ def learn_from_demos(config: TrainConfig, demos: Demonstrations, run_dir=None, p
     result = train(config, demos, run_dir=run_dir, progress=progress, score=mean_normalized)
     held_out = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, test_episodes, random,
                                           true_preferences=W_true.tolist(), seed=TEST_SEED)
-    periodic, selection = result, None
-    if config.select_episodes > 0 and result.shortlist:
-        played = lambda actor, k, seed: mean_normalized(
-            score_policy(actor, config.env_id, config.preferences, scored, k, random, seed=seed))
-        result, selection = select_network(result, played, config.select_episodes)
     episodes = config.eval_episodes
     score = lambda actor: score_policy(actor, config.env_id, config.preferences, scored, episodes, random,
                                        keep_paths, W_true.tolist())
-    final = score(result.actor)
-    best_actor = best_network(result)
-    best = score(best_actor)
-    test = held_out(best_actor)
-    if selection is not None:  # the other rule's choice on the same held-out episodes (tested once if the same)
-        same = periodic.best_step == result.best_step
-        selection["periodic_best_test"] = (test if same else held_out(best_network(periodic)))["normalized_return"]
-    out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
-           "test": dict(test, step=result.best_step, episodes=test_episodes),
-           "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time,
-           "resumed_from": result.resumed_from, **({"selection": selection} if selection else {})}
-    if sweep:
-        out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
+
+    def scored_track(result: TrainResult) -> tuple[TrainResult, dict]:  # one actor's evaluations into results
+        periodic, selection = result, None
+        if config.select_episodes > 0 and result.shortlist:
+            played = lambda actor, k, seed: mean_normalized(
+                score_policy(actor, config.env_id, config.preferences, scored, k, random, seed=seed))
+            result, selection = select_network(result, played, config.select_episodes)
+        final = score(result.actor)
+        best_actor = best_network(result)
+        best = score(best_actor)
+        test = held_out(best_actor)
+        if selection is not None:  # the other rule's choice on the same held-out episodes (tested once if the same)
+            same = periodic.best_step == result.best_step
+            selection["periodic_best_test"] = (test if same else held_out(best_network(periodic)))["normalized_return"]
+        out = {"algo": config.algo, "final": final, "best": dict(best, step=result.best_step),
+               "test": dict(test, step=result.best_step, episodes=test_episodes),
+               "history": result.history, "losses": result.losses, "train_wall_time_s": result.wall_time,
+               "resumed_from": result.resumed_from, **({"selection": selection} if selection else {})}
+        if sweep:
+            out["sweep"] = sweep_policy(best_actor, config.env_id, sweep_episodes)
+        return result, out
+
+    trained = result.trained
+    result, out = scored_track(result)
+    if trained is not None:  # evaluate_trained: the trained actor's results, scored alike, under "trained"
+        trained, out["trained"] = scored_track(trained)
+        result = dataclasses.replace(result, trained=trained)
     return result, out
 
 

@@ -42,6 +42,8 @@ from pathlib import Path
 TOP_KEYS = {"description", "vars", "stage"}
 STAGE_KEYS = {"name", "grid"}
 GRID_KEYS = {"axes", "job"}
+#: The arguments of a command that name what it writes (``--trained-results``: a second results file).
+OUTPUT_FLAGS = ("results", "out", "actor_out", "run_dir", "trained_results", "trained_actor_out")
 JOB_KEYS = {"name", "args", "axes", "optional", "start_from", "cpus"}
 
 
@@ -179,7 +181,7 @@ def check(jobs: list[Job], source: str) -> None:
             args = parse_quietly(parser(), job.argv)
         except SweepError as err:
             raise SweepError(f"{source}: job {job.name!r}: {err}") from None
-        job.outputs = [v for v in (getattr(args, k, None) for k in ("results", "out", "actor_out", "run_dir")) if v]
+        job.outputs = [v for v in (getattr(args, k, None) for k in OUTPUT_FLAGS) if v]
         for out in job.outputs:
             key = os.path.normpath(out)
             if key in written:
@@ -228,8 +230,8 @@ def is_done(job: Job, root: Path) -> bool:
 
     if job.results is None:
         return all((root / o).exists() for o in job.outputs if o != job.flag("--run-dir"))
-    path = root / job.results
-    if not path.exists():
+    path, also = root / job.results, job.flag("--trained-results")
+    if not path.exists() or (also and not (root / also).exists()):
         return False
     try:
         written = read_results(path)["provenance"]

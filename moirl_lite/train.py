@@ -10,7 +10,8 @@ infinite loss stops training with :class:`TrainingDiverged`, naming the step; th
 checkpoint is left untouched. A finished run continues when called again with a larger ``steps`` and
 nothing else changed (if it ended mid-episode, the continuation starts a fresh one). With ``actor_average`` = τ
 the evaluations play, and the run keeps, the moving average of the actor's weights instead of the actor being
-trained, which the average never feeds back into (Chapter 6). Taught in Chapter 4.
+trained, which the average never feeds back into (Chapter 6); ``evaluate_trained`` also evaluates and keeps the
+trained actor, as a second track of the same training (``TrainResult.trained``). Taught in Chapter 4.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ class TrainResult:
     best_actor: dict | None = None  # that actor's state_dict
     shortlist: list = field(default_factory=list)  # the SHORTLIST best evaluations: {"step", "score", "actor"}, best first
     actor: object = None  # the actor the evaluations played: agent.actor, or its moving average (actor_average)
+    trained: TrainResult | None = None  # evaluate_trained: the same run's trained actor, evaluated and kept alike
 
 
 def observation_bounds(config: TrainConfig, obs_space, demos: Demonstrations | None = None
@@ -219,6 +221,14 @@ class ExpertRows:
 
 
 @dataclass
+class Track:
+    """One actor's periodic evaluations and the shortlist of its best (the trained one, with evaluate_trained)."""
+
+    history: list = field(default_factory=list)
+    shortlist: list = field(default_factory=list)  # {"step", "score", "actor"} of the best evaluations, best first
+
+
+@dataclass
 class RunState:
     """What a checkpoint holds besides the networks, the buffer and the random generators."""
 
@@ -229,6 +239,7 @@ class RunState:
     shortlist: list = field(default_factory=list)  # {"step", "score", "actor"} of the best evaluations, best first
     elapsed_before: float = 0.0  # training time of earlier calls on this run_dir
     resumed_from: int | None = None
+    trained: Track | None = None  # evaluate_trained: the trained actor's evaluations beside the averaged one's
 
 
 def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sampler, rng, annotator,
@@ -255,10 +266,12 @@ def _restore(path: Path, config: TrainConfig, data_digest, agent, buffer, sample
         annotator.load_state_dict(state["annotator"])
     if averaged is not None:
         averaged.load_state_dict(state["averaged_actor"])
+    trained = state.get("trained")
     return RunState(step=int(state["step"]), episode=int(state["episode"]), history=json.loads(state["history"]),
                     losses=json.loads(state["losses"]),
                     shortlist=_written_shortlist(state),
-                    elapsed_before=float(state.get("elapsed_s", 0.0)), resumed_from=int(state["step"]))
+                    elapsed_before=float(state.get("elapsed_s", 0.0)), resumed_from=int(state["step"]),
+                    trained=Track(json.loads(trained["history"]), trained["shortlist"]) if trained else None)
 
 
 def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, elapsed: float, agent, buffer,
@@ -271,7 +284,9 @@ def _checkpoint(path: Path, config: TrainConfig, data_digest, run: RunState, ela
         "numpy_rng": json.dumps(rng.bit_generator.state), "history": json.dumps(run.history),
         "losses": json.dumps(run.losses), "elapsed_s": elapsed, "shortlist": run.shortlist,
         "annotator": annotator.state_dict() if annotator is not None else None,
-        "averaged_actor": averaged.state_dict() if averaged is not None else None})
+        "averaged_actor": averaged.state_dict() if averaged is not None else None,
+        "trained": None if run.trained is None else {"history": json.dumps(run.trained.history),
+                                                      "shortlist": run.trained.shortlist}})
 
 
 def _written_shortlist(state: dict) -> list:
@@ -327,7 +342,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     if ckpt_path is not None and ckpt_path.exists():
         run = _restore(ckpt_path, config, data_digest, agent, buffer, sampler, rng, annotator, averaged)
     else:
-        run = RunState()
+        run = RunState(trained=Track() if config.evaluate_trained else None)
         if annotator is not None:
             for _ in range(config.posterior_pretrain):  # P̂ starts from the annotated demonstrations alone
                 annotator.update(sampler)
@@ -387,27 +402,34 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
             if run.step % 1000 == 0:
                 run.losses.append([run.step, info])
         if run.step % config.eval_every == 0 or run.step == config.steps:
-            _evaluate(run, evaluated, config, annotator, score)
+            _evaluate(run, evaluated, config, annotator, score, run.step)
+            if run.trained is not None:  # the same training, the actor being trained
+                _evaluate(run.trained, agent.actor, config, annotator, score, run.step)
             bar.set_postfix(ret=", ".join(f"{r:.2f}" for r in run.history[-1]["scalar_return"]))
     bar.close()
     env.close()
     if run.step >= config.steps:
         checkpoint()
-    best = run.shortlist[0] if run.shortlist else {"step": None, "actor": None}
-    return TrainResult(config, agent, run.history, run.losses, elapsed(), run.resumed_from, best["step"],
-                       best["actor"], run.shortlist, evaluated)
+    result = lambda track, actor: TrainResult(
+        config, agent, track.history, run.losses, elapsed(), run.resumed_from,
+        track.shortlist[0]["step"] if track.shortlist else None,
+        track.shortlist[0]["actor"] if track.shortlist else None, track.shortlist, actor)
+    out = result(run, evaluated)
+    if run.trained is not None:
+        out.trained = result(run.trained, agent.actor)
+    return out
 
 
-def _evaluate(run: RunState, actor, config: TrainConfig, annotator, score) -> None:
-    """A periodic evaluation into the history; when ``score`` ranks rows, the actor joins the shortlist if it is
-    among the :data:`SHORTLIST` best so far (a tie keeps the earlier one ahead)."""
-    run.history.append(_eval_row(actor, config, run.step))
+def _evaluate(track: RunState | Track, actor, config: TrainConfig, annotator, score, step: int) -> None:
+    """A periodic evaluation into the track's history; when ``score`` ranks rows, the actor joins the shortlist if
+    it is among the :data:`SHORTLIST` best so far (a tie keeps the earlier one ahead)."""
+    track.history.append(_eval_row(actor, config, step))
     if annotator is not None:
-        run.history[-1]["posterior_accuracy"] = annotator.accuracy()
+        track.history[-1]["posterior_accuracy"] = annotator.accuracy()
     if score is None:
         return
-    value = float(score(run.history[-1]))
-    if len(run.shortlist) < SHORTLIST or value > run.shortlist[-1]["score"]:
+    value = float(score(track.history[-1]))
+    if len(track.shortlist) < SHORTLIST or value > track.shortlist[-1]["score"]:
         weights = {k: v.clone() for k, v in actor.state_dict().items()}
-        run.shortlist.append({"step": run.step, "score": value, "actor": weights})
-        run.shortlist = sorted(run.shortlist, key=lambda c: -c["score"])[:SHORTLIST]
+        track.shortlist.append({"step": step, "score": value, "actor": weights})
+        track.shortlist = sorted(track.shortlist, key=lambda c: -c["score"])[:SHORTLIST]

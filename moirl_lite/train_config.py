@@ -74,6 +74,8 @@ class TrainConfig:
     # 0: evaluations play the actor being trained; τ > 0: they play the moving average of its weights,
     # ā ← (1 − τ)ā + τθ after every update (Polyak averaging, as the critics' targets), and keep that
     actor_average: float = 0.0
+    # with actor_average > 0: also evaluate and keep the actor being trained, a second track of the same training
+    evaluate_trained: bool = False
     checkpoint_every: int = 5_000
 
     def __post_init__(self):
@@ -148,6 +150,9 @@ def check_config(config: TrainConfig) -> None:
                          "otherwise nothing is learned.")
     if config.buffer_size < config.batch_size:
         raise ValueError(f"buffer_size ({config.buffer_size}) must hold at least one batch ({config.batch_size}).")
+    if config.evaluate_trained and config.actor_average == 0:
+        raise ValueError("evaluate_trained evaluates the trained actor beside its moving average: set actor_average "
+                         "> 0 (without it the evaluations already play the trained actor).")
 
 
 def config_from_dict(values: dict, source: str = "the configuration") -> TrainConfig:

@@ -427,6 +427,25 @@ def test_the_averaged_actor_is_what_evaluations_play_and_training_never_sees(dem
         small(actor_average=1.5)
 
 
+def test_evaluate_trained_keeps_the_trained_actors_track_beside_the_averaged_one(demos, tmp_path):
+    """One training, two tracks: the averaged run's evaluations as before, and the trained actor's as the plain
+    run's, history and shortlist alike; both survive an interruption."""
+    mean = lambda row: float(np.mean(row["scalar_return"]))
+    plain = train(small(), demos, progress=False, score=mean)
+    cfg = small(actor_average=0.02, evaluate_trained=True)
+    both = train(cfg, demos, progress=False, score=mean)
+    averaged = train(small(actor_average=0.02), demos, progress=False, score=mean)
+    assert both.history == averaged.history and both.trained.history == plain.history
+    assert both.trained.actor is both.agent.actor and both.trained.best_step == plain.best_step
+    assert [c["step"] for c in both.trained.shortlist] == [c["step"] for c in plain.shortlist]
+    assert all(torch.equal(both.trained.best_actor[k], v) for k, v in plain.best_actor.items())
+    train(cfg, demos, run_dir=tmp_path, progress=False, stop_after=370, score=mean)
+    resumed = train(cfg, demos, run_dir=tmp_path, progress=False, score=mean)
+    assert resumed.trained.history == plain.history and resumed.history == averaged.history
+    with pytest.raises(ValueError, match="evaluate_trained evaluates the trained actor beside its moving average"):
+        small(evaluate_trained=True)
+
+
 def test_a_checkpoint_from_before_a_setting_existed_still_resumes(demos, tmp_path):
     import json
 

@@ -194,3 +194,41 @@ def test_a_learner_given_some_demonstrations_is_scored_against_all_of_them(tmp_p
     demos = Demonstrations.load(path)
     assert out["trajectories"] == 3 and out["annotated"] == 3
     assert out["test"]["expert_score"] == pytest.approx(expert_scores(demos, out["test"]["preferences"]))
+
+
+def test_trained_results_are_the_plain_runs_results_from_the_averaged_runs_training(tmp_path):
+    """``--actor-average τ --trained-results F``: one training writes the averaged actor's results and, to F, the
+    trained actor's, equal to those of the same run without the average (validation, test, NMI and network)."""
+    from moirl_lite.demos import collect_demonstrations, concatenate
+    from moirl_lite.envs.continuous_dst import ENV_ID
+
+    def scripted(obs, pref):  # right until column 1 + 8ω₁, then down
+        return np.array([0.999, 0.0] if obs[0] < 1 + 8 * pref[0] else [0.0, 0.999], np.float32)
+
+    prefs = [[0.9, 0.1], [0.1, 0.9]]
+    concatenate(*[collect_demonstrations(scripted, ENV_ID, w, 10, seed=i) for i, w in enumerate(prefs)]
+                ).save(tmp_path / "d.npz")
+    base = ["train", "--algo", "moiq_pa", "--demos", str(tmp_path / "d.npz"), *TINY, "--preferences",
+            "0.9,0.1;0.1,0.9", "--regime", "low", "--window", "10", "--disentangle", "2", "--no-sweep",
+            "--select-episodes", "2"]
+    run([*base, "--actor-out", str(tmp_path / "p.pt"), "--results", str(tmp_path / "plain.json")])
+    both = [*base, "--actor-average", "0.05", "--actor-out", str(tmp_path / "a.pt"), "--results",
+            str(tmp_path / "avg.json"), "--trained-results", str(tmp_path / "trained.json"),
+            "--trained-actor-out", str(tmp_path / "t.pt")]
+    run(both)
+    plain, trained, averaged = (read_results(tmp_path / f"{k}.json")["results"] for k in ("plain", "trained", "avg"))
+    for key in ("history", "losses", "test", "selection", "disentanglement", "actor_weights"):
+        assert trained[key] == plain[key], key
+    assert averaged["actor_weights"] != plain["actor_weights"]  # the averaged file keeps the average
+    assert read_results(tmp_path / "trained.json")["provenance"]["config"]["evaluate_trained"] is True
+    with pytest.raises(ValueError, match="--trained-results is the trained actor's results beside its moving "
+                                         "average's: give --actor-average too"):
+        run([*base, "--results", str(tmp_path / "x.json"), "--trained-results", str(tmp_path / "y.json")])
+    (tmp_path / "c.json").write_text(json.dumps({"actor_average": 0.05, "evaluate_trained": True}))
+    with pytest.raises(ValueError, match="evaluate_trained writes the trained actor's results to --trained-results"):
+        run([*base, "--config", str(tmp_path / "c.json"), "--results", str(tmp_path / "x.json")])
+    with pytest.raises(ValueError, match="--trained-results needs --results as well"):
+        run([*base, "--actor-average", "0.05", "--trained-results", str(tmp_path / "y.json")])
+    with pytest.raises(ValueError, match="--trained-results .* is also --results"):
+        run([*base, "--actor-average", "0.05", "--results", str(tmp_path / "z.json"), "--trained-results",
+             str(tmp_path / "z.json")])
