@@ -563,17 +563,20 @@ def periodic_mean(run: dict, after: int = 20_000) -> float:
     return float(values[steps > after].mean())
 
 
-def periodic_by_part(run: dict, parts: int = 3) -> np.ndarray:
+def periodic_by_part(run: dict, parts: int = 3, per_preference: bool = False) -> np.ndarray:
     """The periodic evaluations' normalized return, averaged over preferences and the checks in each of
     ``parts`` equal spans of the run's steps (Chapter 6): whether a run still improves at the end of its budget,
-    or plays no better in its last span than in the one before. Raises ``ValueError`` where a span holds no
-    check: its mean would be a silent nan."""
+    or plays no better in its last span than in the one before. ``per_preference=True`` keeps the preferences
+    apart, shape (parts, preferences). Raises ``ValueError`` where a span holds no check: its mean would be a
+    silent nan."""
     steps, values = learning_curve(run)
+    if not per_preference:
+        values = values.mean(axis=1)
     edges = np.linspace(0, steps.max(), parts + 1)
     spans = [values[(steps > lo) & (steps <= hi)] for lo, hi in zip(edges[:-1], edges[1:])]
     if any(len(span) == 0 for span in spans):
         raise ValueError(f"{len(steps)} periodic checks cannot fill {parts} spans of the run's steps")
-    return np.array([span.mean() for span in spans])
+    return np.array([span.mean(axis=0) for span in spans])
 
 
 def averaged_actor_effect(plain: dict, averaged: dict) -> dict:

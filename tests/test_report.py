@@ -125,6 +125,8 @@ def test_periodic_by_part_averages_the_checks_of_each_span_of_the_run():
     run = {"results": {"history": history, "test": {"random_score": [0.0, 0.0], "expert_score": [1.0, 2.0]}}}
     assert report.periodic_by_part(run) == pytest.approx([0.1, 0.5, 0.9])
     assert report.periodic_by_part(run, parts=2) == pytest.approx([0.2, 0.8])
+    history[0]["scalar_return"] = [0.0, 0.4]  # the second preference alone moves at the first check
+    np.testing.assert_allclose(report.periodic_by_part(run, per_preference=True), [[0.1, 0.2], [0.5, 0.5], [0.9, 0.9]])
     with pytest.raises(ValueError, match="cannot fill 7 spans"):
         report.periodic_by_part(run, parts=7)
 
