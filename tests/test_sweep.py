@@ -228,3 +228,15 @@ def test_ray_sweep_on_a_local_cluster_resumes_a_killed_worker(tmp_path):
     sweep.run_sweep([reference[2]], clean, workers=1, progress=False)
     assert comparable(killed / "results/moiq_seed2.json") == comparable(clean / "results/moiq_seed2.json")
     assert json.loads((killed / "results/moiq_seed2.json").read_text())["results"]["resumed_from"] > 0  # not restarted
+
+
+def test_a7_beta0_and_pa_jobs_write_both_actors_and_feed_both_transfer_sweeps():
+    jobs = sweep.load(ROOT / "experiments/mujoco.toml")
+    both = sweep.select(jobs, "walker/a7/moiq_pa_low_average1e-4_seed2")[0]
+    assert both.flag("--trained-results") == "results/mujoco/walker/a7/moiq_pa_low_seed2.json"
+    with pytest.raises(sweep.SweepError, match="matches no job"):  # one job writes the plain file
+        sweep.select(jobs, "walker/a7/moiq_pa_low_seed2")
+    for learner, flag in (("moiq_pa_low", "--trained-actor-out"), ("moiq_pa_low_average1e-4", "--actor-out")):
+        transfer = sweep.select(jobs, f"walker/a7/transfer_{learner}_seed2")[0]
+        assert transfer.flag("--actor") == both.flag(flag)
+    assert set(both.outputs) >= {both.flag("--trained-results"), both.flag("--trained-actor-out")}
