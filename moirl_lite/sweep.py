@@ -42,8 +42,6 @@ from pathlib import Path
 TOP_KEYS = {"description", "vars", "stage"}
 STAGE_KEYS = {"name", "grid"}
 GRID_KEYS = {"axes", "job"}
-#: The arguments of a command that name what it writes (``--trained-results``: a second results file).
-OUTPUT_FLAGS = ("results", "out", "actor_out", "run_dir", "trained_results", "trained_actor_out")
 JOB_KEYS = {"name", "args", "axes", "optional", "start_from", "cpus"}
 
 
@@ -170,7 +168,7 @@ def load(path) -> list[Job]:
 
 def check(jobs: list[Job], source: str) -> None:
     """Each command must parse as the CLI would parse it, and no two jobs may write the same file."""
-    from .cli import parser
+    from .cli import OUTPUTS, parser
 
     names, written = {}, {}
     for job in jobs:
@@ -181,7 +179,7 @@ def check(jobs: list[Job], source: str) -> None:
             args = parse_quietly(parser(), job.argv)
         except SweepError as err:
             raise SweepError(f"{source}: job {job.name!r}: {err}") from None
-        job.outputs = [v for v in (getattr(args, k, None) for k in OUTPUT_FLAGS) if v]
+        job.outputs = [v for v in (getattr(args, k, None) for k in (*OUTPUTS, "run_dir")) if v]
         for out in job.outputs:
             key = os.path.normpath(out)
             if key in written:

@@ -229,14 +229,13 @@ class Track:
 
 
 @dataclass
-class RunState:
-    """What a checkpoint holds besides the networks, the buffer and the random generators."""
+class RunState(Track):
+    """What a checkpoint holds besides the networks, the buffer and the random generators: the evaluated actor's
+    track (history, shortlist) and the run's counters."""
 
     step: int = 0
     episode: int = 0
-    history: list = field(default_factory=list)
     losses: list = field(default_factory=list)
-    shortlist: list = field(default_factory=list)  # {"step", "score", "actor"} of the best evaluations, best first
     elapsed_before: float = 0.0  # training time of earlier calls on this run_dir
     resumed_from: int | None = None
     trained: Track | None = None  # evaluate_trained: the trained actor's evaluations beside the averaged one's
@@ -420,7 +419,7 @@ def train(config: TrainConfig, demos: Demonstrations | None = None, run_dir=None
     return out
 
 
-def _evaluate(track: RunState | Track, actor, config: TrainConfig, annotator, score, step: int) -> None:
+def _evaluate(track: Track, actor, config: TrainConfig, annotator, score, step: int) -> None:
     """A periodic evaluation into the track's history; when ``score`` ranks rows, the actor joins the shortlist if
     it is among the :data:`SHORTLIST` best so far (a tie keeps the earlier one ahead)."""
     track.history.append(_eval_row(actor, config, step))
