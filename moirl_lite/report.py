@@ -404,6 +404,47 @@ def below_level(values: np.ndarray, task: str, prefs) -> list[str]:
     return [str(w) for w, v, bar in zip(prefs, np.mean(values, axis=0), moiq_level(task)) if v < bar]
 
 
+def _pref_index(test: dict, pref) -> int:
+    """Where ``pref`` is among a ``test`` block's preferences (a single-preference run has one)."""
+    return [list(map(float, w)) for w in test["preferences"]].index(list(map(float, pref)))
+
+
+def gap_split(test: dict, pref, limit: int = 1000) -> tuple[float, float]:
+    """Where a held-out cell's shortfall from the expert goes (Chapter 6.4): to episodes that end early, and to a
+    lower return per step. With S the mean return of episodes of mean length L, E the expert's, R the random
+    policy's, and S·T/L what the same rate would have returned over the whole ``limit`` T,
+
+        1 − (S − R)/(E − R) = (S·T/L − S)/(E − R) + (E − S·T/L)/(E − R)    ("falls" + "rate").
+
+    ``pref`` picks the cell from the ``test`` block's preferences. Returns (falls, rate)."""
+    j = _pref_index(test, pref)
+    S, L, E, R = (test[k][j] for k in ("scalar_return", "length", "expert_score", "random_score"))
+    whole = S * limit / L
+    return (whole - S) / (E - R), (E - whole) / (E - R)
+
+
+def gap_table(rows: dict[str, list[dict] | None], pref, limit: int = 1000) -> tuple[str, dict[str, np.ndarray]]:
+    """One cell's shortfall, split by :func:`gap_split`, for each row of runs (Chapter 6.4): the held-out
+    normalized return, mean episode length, and the parts lost to falls and to a lower rate, means over seeds.
+
+    Returns the Markdown and, per row that has runs, its (falls, rate) means."""
+    lines = ["| learner | seeds | held-out | mean length | lost to falls | lost to a lower rate |",
+             "|---|---|---|---|---|---|"]
+    split = {}
+    for name, runs in rows.items():
+        if not runs:
+            lines.append(f"| {name} | 0 | not run | – | – | – |")
+            continue
+        tests = [r["results"]["test"] for r in runs]
+        j = [_pref_index(t, pref) for t in tests]
+        held = np.mean([t["normalized_return"][i] for t, i in zip(tests, j)])
+        length = np.mean([t["length"][i] for t, i in zip(tests, j)])
+        split[name] = np.mean([gap_split(t, pref, limit) for t in tests], axis=0)
+        lines.append(f"| {name} | {len(runs)} | {held:.2f} | {length:.0f} | {split[name][0]:.2f} | "
+                     f"{split[name][1]:.2f} |")
+    return "\n".join(lines), split
+
+
 def level_table(runs: dict[str, list[dict]], prefs: dict[str, list], setting: str = "",
                 header: bool = True) -> tuple[str, dict[str, str]]:
     """MOIQ's held-out cells against :func:`moiq_level` on every task (Chapter 6.4), one row per rule of choosing
@@ -437,16 +478,17 @@ def _nmi(run: dict, protocol: str) -> float | None:
     return None if block is None else float(block["nmi"])
 
 
-def pa_table(pa: dict[str, list[dict]], moiq: dict[str, list[dict] | None], prefs: dict[str, list]
-             ) -> tuple[str, dict[str, str]]:
+def pa_table(pa: dict[str, list[dict]], moiq: dict[str, list[dict] | None], prefs: dict[str, list],
+             setting: str = "", header: bool = True) -> tuple[str, dict[str, str]]:
     """MOIQ-PA (low annotation) against fully labelled MOIQ of the same setting and seeds (Tables 1 and 2,
     Chapter 6.4): per task, both held-out returns per preference (networks chosen by validation episodes where
     every run has them), MOIQ's largest lead, and NMI under both of Chapter 5's protocols beside Table 1's.
+    ``setting`` names a variant beside the task ("averaged actor"); ``header=False`` gives its rows alone.
 
     Returns the Markdown and, per task, a verdict: whether NMI reaches the paper's less 0.1 under each protocol
     and whether the return is within 0.1 of MOIQ's on every preference."""
     rows = ["| task | seeds | MOIQ-PA | MOIQ, same seeds | MOIQ's largest lead | NMI sampled / mean action "
-            "| paper NMI |", "|---|---|---|---|---|---|---|"]
+            "| paper NMI |", "|---|---|---|---|---|---|---|"] if header else []
     verdicts = {}
     for task, runs in pa.items():
         seeds = {r["provenance"]["seed"] for r in runs}
@@ -467,7 +509,8 @@ def pa_table(pa: dict[str, list[dict]], moiq: dict[str, list[dict] | None], pref
         else:
             said += "; fully labelled MOIQ of these seeds has not run"
         nmi_cell = " / ".join(f"{np.mean(v):.2f}" if v else "not recorded" for v in nmi.values())
-        rows.append(f"| {TITLE.get(task, task)} | {len(runs)} | {per_pref(ours)} | {moiq_cell} | {lead_cell} | "
+        name = f"{TITLE.get(task, task)}, {setting}" if setting else TITLE.get(task, task)
+        rows.append(f"| {name} | {len(runs)} | {per_pref(ours)} | {moiq_cell} | {lead_cell} | "
                     f"{nmi_cell} | {paper_nmi} |")
         verdicts[task] = said
     return "\n".join(rows), verdicts

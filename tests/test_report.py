@@ -304,6 +304,8 @@ def test_pa_table_compares_with_labelled_moiq_of_the_same_seeds_by_both_protocol
     assert "0.50 / not recorded" in table
     assert verdict["walker"] == ("NMI is below the paper's less 0.1 by every protocol recorded; fully labelled "
                                  "MOIQ of these seeds has not run")
+    rows, _ = report.pa_table(pa, moiq, prefs, setting="averaged actor", header=False)
+    assert rows.startswith("| Mo-Walker, averaged actor | 1 | 0.85, 0.80, 0.60 |") and "|---|" not in rows
 
 
 def test_level_table_rows_per_rule_and_the_verdict_by_validation_where_recorded():
@@ -352,3 +354,34 @@ def test_kept_against_last_says_when_the_ranking_kept_the_first_network():
     assert out["steps"] == [1000, 2000] and out["first"] == [True, False]
     np.testing.assert_allclose(out["kept"], [0.3, 0.7])
     np.testing.assert_allclose(out["last"], [0.75, -0.75])
+
+
+def gap_test(pref, scalar, length, expert=2000.0, random=0.0):
+    return {"preferences": [pref], "scalar_return": [scalar], "length": [length], "expert_score": [expert],
+            "random_score": [random], "normalized_return": [(scalar - random) / (expert - random)]}
+
+
+def test_gap_split_parts_sum_to_the_shortfall_and_tell_falls_from_a_lower_rate():
+    w = [0.1, 0.8, 0.1]
+    falls, rate = report.gap_split(gap_test(w, 1000.0, 500.0), w)  # the expert's rate, half the steps
+    assert (falls, rate) == pytest.approx((0.5, 0.0))
+    falls, rate = report.gap_split(gap_test(w, 1500.0, 1000.0), w)  # every step, a lower rate
+    assert (falls, rate) == pytest.approx((0.0, 0.25))
+    test = gap_test(w, 600.0, 400.0, expert=2100.0, random=100.0)  # both, and a random score that is not 0
+    falls, rate = report.gap_split(test, w)
+    assert falls + rate == pytest.approx(1 - test["normalized_return"][0])
+    assert (falls, rate) == pytest.approx(((1500 - 600) / 2000, (2100 - 1500) / 2000))
+    with pytest.raises(ValueError):
+        report.gap_split(test, [0.8, 0.1, 0.1])  # not one of its preferences
+
+
+def test_gap_table_finds_the_cell_in_multi_and_single_preference_runs():
+    w = [0.1, 0.8, 0.1]
+    multi = gap_test([0.8, 0.1, 0.1], 2000.0, 1000.0)
+    for k, v in gap_test(w, 1000.0, 500.0).items():  # the cell asked for is the second
+        multi[k].append(v[0])
+    single = gap_test(w, 1500.0, 1000.0)
+    table, split = report.gap_table({"MOIQ": [{"results": {"test": multi}}], "IQ-Learn": [{"results": {"test": single}}],
+                                     "GAIL": None}, w)
+    assert split["MOIQ"] == pytest.approx([0.5, 0.0]) and split["IQ-Learn"] == pytest.approx([0.0, 0.25])
+    assert "| MOIQ | 1 | 0.50 | 500 | 0.50 | 0.00 |" in table and "| GAIL | 0 | not run |" in table
