@@ -445,6 +445,33 @@ def gap_table(rows: dict[str, list[dict] | None], pref, limit: int = 1000) -> tu
     return "\n".join(lines), split
 
 
+def step_rates(test: dict, pref, healthy: float = 1.0) -> np.ndarray:
+    """A held-out cell's return per step on each objective, less the healthy reward that every objective carries
+    (Chapter 6.4): R / L − healthy, with R the cell's mean vector return and L its mean episode length. Which
+    objective a lower rate (:func:`gap_split`) comes from. The step that falls earns no healthy reward, so a cell
+    whose episodes fall reads at most healthy / L low."""
+    j = _pref_index(test, pref)
+    return np.asarray(test["vector_return"][j], float) / test["length"][j] - healthy
+
+
+def rate_table(rows: dict[str, list[dict] | None], pref, objectives, experts: dict[str, np.ndarray] | None = None,
+               healthy: float = 1.0) -> tuple[str, dict[str, np.ndarray]]:
+    """:func:`step_rates` of one cell for each row of runs, means over seeds, under the ``experts``' own rates
+    (name -> per-objective rates, e.g. from their demonstrations) (Chapter 6.4).
+
+    Returns the Markdown and, per row that has runs, its mean rates."""
+    lines = [f"| learner | seeds | {' | '.join(objectives)} |", "|---|---|" + "---|" * len(objectives)]
+    lines += [f"| {name} | – | {' | '.join(f'{v:.2f}' for v in rates)} |" for name, rates in (experts or {}).items()]
+    rates = {}
+    for name, runs in rows.items():
+        if not runs:
+            lines.append(f"| {name} | 0 | {' | '.join('–' for _ in objectives)} |")
+            continue
+        rates[name] = np.mean([step_rates(r["results"]["test"], pref, healthy) for r in runs], axis=0)
+        lines.append(f"| {name} | {len(runs)} | {' | '.join(f'{v:.2f}' for v in rates[name])} |")
+    return "\n".join(lines), rates
+
+
 def level_table(runs: dict[str, list[dict]], prefs: dict[str, list], setting: str = "",
                 header: bool = True) -> tuple[str, dict[str, str]]:
     """MOIQ's held-out cells against :func:`moiq_level` on every task (Chapter 6.4), one row per rule of choosing

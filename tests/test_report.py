@@ -385,3 +385,29 @@ def test_gap_table_finds_the_cell_in_multi_and_single_preference_runs():
                                      "GAIL": None}, w)
     assert split["MOIQ"] == pytest.approx([0.5, 0.0]) and split["IQ-Learn"] == pytest.approx([0.0, 0.25])
     assert "| MOIQ | 1 | 0.50 | 500 | 0.50 | 0.00 |" in table and "| GAIL | 0 | not run |" in table
+
+
+def test_step_rates_take_the_healthy_reward_off_each_objective_per_step():
+    w = [0.1, 0.8, 0.1]
+    test = gap_test(w, 1000.0, 500.0)
+    test["vector_return"] = [[600.0, 1200.0, 0.0]]  # 500 steps, +1 healthy on each objective
+    np.testing.assert_allclose(report.step_rates(test, w), [0.2, 1.4, -1.0])
+    np.testing.assert_allclose(report.step_rates(test, w, healthy=0.0), [1.2, 2.4, 0.0])
+    with pytest.raises(ValueError):
+        report.step_rates(test, [0.8, 0.1, 0.1])
+
+
+def test_rate_table_averages_runs_and_lists_the_experts_first():
+    w = [0.1, 0.8, 0.1]
+    runs = []
+    for rates in ([0.2, 1.0, -1.0], [0.4, 0.6, -0.8]):
+        test = gap_test(w, 1.0, 1000.0)
+        test["vector_return"] = [[1000.0 * (v + 1) for v in rates]]
+        runs.append({"results": {"test": test}})
+    table, rates = report.rate_table({"MOIQ": runs, "GAIL": None}, w, ["x", "height", "control"],
+                                     experts={"expert": np.array([0.12, 1.39, -1.03])})
+    np.testing.assert_allclose(rates["MOIQ"], [0.3, 0.8, -0.9])
+    assert "GAIL" not in rates
+    lines = table.splitlines()
+    assert lines[0] == "| learner | seeds | x | height | control |" and lines[2] == "| expert | – | 0.12 | 1.39 | -1.03 |"
+    assert lines[3] == "| MOIQ | 2 | 0.30 | 0.80 | -0.90 |" and lines[4] == "| GAIL | 0 | – | – | – |"
