@@ -378,6 +378,18 @@ def cmd_transfer(args) -> dict:
             "results": {"sweep": sweep_policy(actor, meta["env_id"], args.episodes)}}
 
 
+def cmd_reward_check(args) -> dict:
+    from .consensus import learner_config, load_learner, read_checkpoint, reward_check
+
+    state = read_checkpoint(args.checkpoint)
+    config = learner_config(state, args.checkpoint)
+    demos = _load_demos(args.demos, config.env_id)
+    agent = load_learner(state, config, demos)
+    return {"config": {"checkpoint": args.checkpoint, "demos": args.demos, "seed": args.seed, "step": int(state["step"]),
+                       "run": config.to_dict()},
+            "results": {"reward_check": reward_check(agent, demos, config.preferences, args.seed)}}
+
+
 def cmd_render(args) -> dict:
     from .evaluate import actor_policy, record_frames
     from .plotting import save_gif
@@ -481,6 +493,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1)
     p.set_defaults(func=cmd_transfer)
 
+    p = sub.add_parser("reward-check", help="every expert's demonstrations under a run's learned reward (Eq. 5/6)")
+    p.add_argument("--checkpoint", required=True, help="a MOIQ, MOIQ-PA or IQ-Learn run folder's checkpoint.pt")
+    p.add_argument("--demos", required=True, help="demonstrations, e.g. the run's own")
+    p.add_argument("--seed", type=int, default=0, help="seed of the policy samples in V(s')")
+    p.set_defaults(func=cmd_reward_check)
+
     p = sub.add_parser("render", help="GIFs of a saved actor's gait, one per preference (MuJoCo; MUJOCO_GL=egl)")
     p.add_argument("--actor", required=True)
     p.add_argument("--preferences", help="default: the actor's training preferences")
@@ -504,7 +522,7 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor"}
+INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor", "checkpoint": "--checkpoint"}
 OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results",
            "trained_results": "--trained-results", "trained_actor_out": "--trained-actor-out"}
 AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1}

@@ -164,6 +164,10 @@ CASES = [
     ("run-dir-is-a-file", T("--algo", "bc", "--run-dir", "afile"), "--run-dir afile: is a file"),
     ("negative-seed", ["collect", "--experts", "expert.pt", "--seed", "-1", "--out", "d.npz"], "--seed -1"),
     ("render-every-0", ["render", "--actor", "expert.pt", "--every", "0", "--out", "g.gif"], "--every 0"),
+    ("reward-check-not-a-checkpoint", ["reward-check", "--checkpoint", "demos.npz", "--demos", "demos.npz"],
+     "demos.npz: not a training checkpoint"),
+    ("reward-check-results-is-checkpoint", ["reward-check", "--checkpoint", "expert.pt", "--demos", "demos.npz",
+                                            "--results", "expert.pt"], "is also the input --checkpoint"),
     ("collect-out-folder", ["collect", "--experts", "expert.pt", "--out", "adir"], "--out adir: is a folder"),
     # 6. resuming checks what the run learned from
     ("resume-other-demos", ["train", "--algo", "bc", "--demos", "fewer.npz", *TINY, "--run-dir", "run"], "other demonstrations"),

@@ -411,3 +411,15 @@ def test_rate_table_averages_runs_and_lists_the_experts_first():
     lines = table.splitlines()
     assert lines[0] == "| learner | seeds | x | height | control |" and lines[2] == "| expert | – | 0.12 | 1.39 | -1.03 |"
     assert lines[3] == "| MOIQ | 2 | 0.30 | 0.80 | -0.90 |" and lines[4] == "| GAIL | 0 | – | – | – |"
+
+
+def test_reward_check_table_bolds_each_rows_best_expert_and_counts_agreement():
+    check = {"preferences": [[0.9, 0.1], [0.1, 0.9]], "learned": [[5.0, 1.0], [0.0, 2.0]],
+             "true": [[3.0, 4.0], [1.0, 2.0]], "learned_agrees": [True, True], "true_agrees": [False, True]}
+    table, counts = report.reward_check_table({"MOIQ": check, "BC": None}, ["fast", "slow"])
+    lines = table.splitlines()
+    assert lines[0] == "| run | ω | learned: fast | learned: slow | true: fast | true: slow | own expert first (learned / true) |"
+    assert lines[2] == "| MOIQ | [0.9, 0.1] | **5** | 1 | 3 | **4** | yes / no |"
+    assert lines[3] == "| MOIQ | [0.1, 0.9] | 0 | **2** | 1 | **2** | yes / yes |"
+    assert lines[4].startswith("| BC | – | not run |") and counts == {"MOIQ": (2, 1)}
+    assert all(line.count("|") == lines[0].count("|") for line in lines)
