@@ -385,9 +385,10 @@ def cmd_reward_check(args) -> dict:
     config = learner_config(state, args.checkpoint)
     demos = _load_demos(args.demos, config.env_id)
     agent = load_learner(state, config, demos)
+    check = reward_check(agent, demos, config.preferences, args.seed, args.policy_episodes)
     return {"config": {"checkpoint": args.checkpoint, "demos": args.demos, "seed": args.seed, "step": int(state["step"]),
-                       "run": config.to_dict()},
-            "results": {"reward_check": reward_check(agent, demos, config.preferences, args.seed)}}
+                       "policy_episodes": args.policy_episodes, "run": config.to_dict()},
+            "results": {"reward_check": check}}
 
 
 def cmd_render(args) -> dict:
@@ -496,7 +497,9 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reward-check", help="every expert's demonstrations under a run's learned reward (Eq. 5/6)")
     p.add_argument("--checkpoint", required=True, help="a MOIQ, MOIQ-PA or IQ-Learn run folder's checkpoint.pt")
     p.add_argument("--demos", required=True, help="demonstrations, e.g. the run's own")
-    p.add_argument("--seed", type=int, default=0, help="seed of the policy samples in V(s')")
+    p.add_argument("--seed", type=int, default=0, help="seed of the policy samples in V(s') and the episodes' resets")
+    p.add_argument("--policy-episodes", type=int, default=3, dest="policy_episodes",
+                   help="episodes per preference of the run's own actor, scored the same way (0: none)")
     p.set_defaults(func=cmd_reward_check)
 
     p = sub.add_parser("render", help="GIFs of a saved actor's gait, one per preference (MuJoCo; MUJOCO_GL=egl)")
@@ -525,7 +528,7 @@ def parser() -> argparse.ArgumentParser:
 INPUTS = {"config": "--config", "demos": "--demos", "actor": "--actor", "checkpoint": "--checkpoint"}
 OUTPUTS = {"out": "--out", "actor_out": "--actor-out", "results": "--results",
            "trained_results": "--trained-results", "trained_actor_out": "--trained-actor-out"}
-AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1}
+AT_LEAST = {"episodes": 1, "test_episodes": 1, "disentangle": 0, "steps": 1, "every": 1, "policy_episodes": 0}
 
 
 def check_arguments(args) -> None:

@@ -475,23 +475,28 @@ def rate_table(rows: dict[str, list[dict] | None], pref, objectives, experts: di
 def reward_check_table(checks: dict[str, dict | None], experts: list[str]) -> tuple[str, dict[str, tuple[int, int]]]:
     """:func:`moirl_lite.consensus.reward_check` of each run (name -> its ``reward_check`` block, or None): per
     preference, each expert's demonstrations under the run's learned reward and under the true one, the row's
-    largest in bold (Chapter 6.4; Eq. 5/6's premise: each expert is best under its own ω).
+    largest in bold, and where the check played it, the run's own policy under both (Chapter 6.4; Eq. 5/6's
+    premise: each expert is best under its own ω).
 
     Returns the Markdown and, per run that has a check, how many preferences rank their own expert first under
     the learned reward and under the true one."""
     heads = [f"{kind}: {e}" for kind in ("learned", "true") for e in experts]
-    lines = [f"| run | ω | {' | '.join(heads)} | own expert first (learned / true) |",
-             "|---|---|" + "---|" * (2 * len(experts) + 1)]
+    lines = [f"| run | ω | {' | '.join(heads)} | own expert first (learned / true) | own policy (learned / true) |",
+             "|---|---|" + "---|" * (2 * len(experts) + 2)]
     bold = lambda row: [f"**{v:.0f}**" if k == int(np.argmax(row)) else f"{v:.0f}" for k, v in enumerate(row)]
+    yes = lambda flag: "yes" if flag else "no"
     counts = {}
     for name, check in checks.items():
         if check is None:
-            lines.append(f"| {name} | – | not run |" + " |" * (2 * len(experts)))
+            lines.append(f"| {name} | – | not run |" + " |" * (2 * len(experts) + 1))
             continue
-        for w, mine, true, a, b in zip(check["preferences"], check["learned"], check["true"],
-                                       check["learned_agrees"], check["true_agrees"]):
-            first = f"{'yes' if a else 'no'} / {'yes' if b else 'no'}"
-            lines.append(f"| {name} | {w} | {' | '.join(bold(mine))} | {' | '.join(bold(true))} | {first} |")
+        n = len(check["preferences"])
+        policy = [f"{a:.0f} / {b:.0f}" for a, b in zip(check.get("policy_learned", []), check.get("policy_true", []))]
+        policy += ["–"] * (n - len(policy))
+        for j, w in enumerate(check["preferences"]):
+            first = f"{yes(check['learned_agrees'][j])} / {yes(check['true_agrees'][j])}"
+            lines.append(f"| {name} | {w} | {' | '.join(bold(check['learned'][j]))} | "
+                         f"{' | '.join(bold(check['true'][j]))} | {first} | {policy[j]} |")
         counts[name] = (sum(check["learned_agrees"]), sum(check["true_agrees"]))
     return "\n".join(lines), counts
 

@@ -416,10 +416,13 @@ def test_rate_table_averages_runs_and_lists_the_experts_first():
 def test_reward_check_table_bolds_each_rows_best_expert_and_counts_agreement():
     check = {"preferences": [[0.9, 0.1], [0.1, 0.9]], "learned": [[5.0, 1.0], [0.0, 2.0]],
              "true": [[3.0, 4.0], [1.0, 2.0]], "learned_agrees": [True, True], "true_agrees": [False, True]}
-    table, counts = report.reward_check_table({"MOIQ": check, "BC": None}, ["fast", "slow"])
+    played = {**check, "policy_learned": [6.0, 1.0], "policy_true": [2.5, 0.5]}
+    table, counts = report.reward_check_table({"MOIQ": check, "BC": None, "played": played}, ["fast", "slow"])
     lines = table.splitlines()
-    assert lines[0] == "| run | ω | learned: fast | learned: slow | true: fast | true: slow | own expert first (learned / true) |"
-    assert lines[2] == "| MOIQ | [0.9, 0.1] | **5** | 1 | 3 | **4** | yes / no |"
-    assert lines[3] == "| MOIQ | [0.1, 0.9] | 0 | **2** | 1 | **2** | yes / yes |"
-    assert lines[4].startswith("| BC | – | not run |") and counts == {"MOIQ": (2, 1)}
+    assert lines[0] == ("| run | ω | learned: fast | learned: slow | true: fast | true: slow "
+                        "| own expert first (learned / true) | own policy (learned / true) |")
+    assert lines[2] == "| MOIQ | [0.9, 0.1] | **5** | 1 | 3 | **4** | yes / no | – |"
+    assert lines[3] == "| MOIQ | [0.1, 0.9] | 0 | **2** | 1 | **2** | yes / yes | – |"
+    assert lines[4].startswith("| BC | – | not run |") and lines[5].endswith("| yes / no | 6 / 2 |")
+    assert counts == {"MOIQ": (2, 1), "played": (2, 1)}
     assert all(line.count("|") == lines[0].count("|") for line in lines)
