@@ -501,6 +501,34 @@ def reward_check_table(checks: dict[str, dict | None], experts: list[str]) -> tu
     return "\n".join(lines), counts
 
 
+def reward_checks(pattern: str, root=None) -> dict[str, dict]:
+    """The ``reward_check`` blocks of the results files matching ``pattern`` (reward-check's), each named by
+    its run, e.g. "MOIQ β = 0, seed 0, 300 k" (Chapter 6.4); empty where none has run."""
+    algo = {"moiq": "MOIQ", "moiq_pa": "MOIQ-PA", "iq": "IQ-Learn"}
+    checks = {}
+    for run in maybe_runs(pattern, root) or []:
+        config = run["provenance"]["config"]
+        trained = config["run"]
+        name = f"{algo[trained['algo']]} β = {trained['beta']:g}, seed {trained['seed']}, {config['step'] // 1000} k"
+        checks[name] = run["results"]["reward_check"]
+    return checks
+
+
+def reward_verdict(name: str, check: dict, row: int, rival: int) -> str:
+    """One sentence of a reward check on preference ``row`` (Chapter 6.4): how many preferences rank their own
+    expert first, how far the row's own expert leads expert ``rival`` under the learned reward, the run's own
+    policy against its expert there, and how far apart the preferences' rewards lie, in units of their size
+    (the consensus term over the n − 1 other preferences, over the mean ‖r_own‖)."""
+    learned = np.asarray(check["learned"])
+    lead = learned[row, row] - learned[row, rival]
+    spread = check["consensus"] / (len(learned) - 1) / check["reward_norm"]
+    said = [f"{name}: {sum(check['learned_agrees'])} of {len(learned)} preferences rank their own expert first",
+            f"the row's expert leads by {lead:.0f}"]
+    if "policy_learned" in check:
+        said.append(f"its own policy scores {check['policy_learned'][row] - learned[row, row]:+.0f} against it")
+    return ", ".join(said) + f", the preferences' rewards lie {spread:.1f} times their size apart"
+
+
 def level_table(runs: dict[str, list[dict]], prefs: dict[str, list], setting: str = "",
                 header: bool = True) -> tuple[str, dict[str, str]]:
     """MOIQ's held-out cells against :func:`moiq_level` on every task (Chapter 6.4), one row per rule of choosing

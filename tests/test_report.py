@@ -426,3 +426,23 @@ def test_reward_check_table_bolds_each_rows_best_expert_and_counts_agreement():
     assert lines[4].startswith("| BC | – | not run |") and lines[5].endswith("| yes / no | 6 / 2 |")
     assert counts == {"MOIQ": (2, 1), "played": (2, 1)}
     assert all(line.count("|") == lines[0].count("|") for line in lines)
+
+
+def test_reward_verdict_reads_the_row_of_one_preference():
+    check = {"preferences": [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]], "learned": [[5, 1, 0], [1, 4, 2], [0, 0, 3]],
+             "learned_agrees": [True, True, True], "consensus": 3.0, "reward_norm": 0.5,
+             "policy_learned": [4.0, 1.0, 3.5]}
+    said = report.reward_verdict("MOIQ", check, row=1, rival=0)
+    assert said == ("MOIQ: 3 of 3 preferences rank their own expert first, the row's expert leads by 3, "
+                    "its own policy scores -3 against it, the preferences' rewards lie 3.0 times their size apart")
+    del check["policy_learned"]
+    assert "own policy" not in report.reward_verdict("MOIQ", check, row=0, rival=2)
+
+
+def test_reward_checks_name_each_file_by_its_run(tmp_path):
+    for algo, beta, seed in (("moiq", 0.0, 0), ("moiq_pa", 5.0, 2)):
+        block = {"command": [], "config": {"step": 300_000, "run": {"algo": algo, "beta": beta, "seed": seed}}}
+        write_results(tmp_path / f"results/hop/rewards_{algo}_seed{seed}.json", {"reward_check": {"beta": beta}}, block)
+    checks = report.reward_checks("hop/rewards_*.json", tmp_path)
+    assert checks == {"MOIQ β = 0, seed 0, 300 k": {"beta": 0.0}, "MOIQ-PA β = 5, seed 2, 300 k": {"beta": 5.0}}
+    assert report.reward_checks("hop/none_*.json", tmp_path) == {}
