@@ -314,3 +314,25 @@ def check_kept_success_rate(fn: Callable, n_trials: int = 200, seed: int = 0) ->
         assert np.isclose(got, expected, atol=1e-9), (
             f"Trial {trial}: success {np.round(q, 3).tolist()}, {k} episodes: expected {expected:.6f}, got {got:.6f}")
     return _report("the kept network", n_trials)
+
+
+def check_expert_returns(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
+    """Exercise 6.4: ``fn(rewards, episode, expert, n_experts)`` returns M[j, k], the mean over expert k's
+    episodes of each episode's summed ``rewards[j]`` (:func:`moirl_lite.consensus.episode_returns`)."""
+    from .consensus import episode_returns
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        n = int(rng.integers(1, 5))
+        expert = np.concatenate([np.arange(n), rng.integers(0, n, size=int(rng.integers(0, 6)))])
+        expert = rng.permutation(expert)  # every expert has an episode, in any order
+        lengths = rng.integers(1, 9, size=len(expert))  # unequal lengths: a mean per step is not a return
+        episode = np.repeat(np.arange(len(expert)), lengths)
+        rewards = rng.normal(size=(n, len(episode)))
+        expected = episode_returns(rewards, episode, expert, n)
+        got = np.asarray(fn(rewards.copy(), episode.copy(), expert.copy(), n), dtype=float)
+        assert got.shape == expected.shape, f"Trial {trial}: expected shape {expected.shape}, got {got.shape}"
+        assert np.allclose(got, expected, atol=1e-9), (
+            f"Trial {trial}: episode lengths {lengths.tolist()}, experts {expert.tolist()}: expected "
+            f"{np.round(expected, 3).tolist()}, got {np.round(got, 3).tolist()}")
+    return _report("each expert under each reward", n_trials)

@@ -250,3 +250,12 @@ def test_kept_success_rate_known_answers():
         kept_success_rate([1.2], 3)
     with pytest.raises(ValueError, match="episodes"):
         kept_success_rate([0.5], 0)
+
+
+def test_expert_returns_check_rejects_pooling_an_experts_steps():
+    def pooled(rewards, episode, expert, n_experts):  # a common mistake: the mean over expert k's steps
+        rewards, step_expert = np.asarray(rewards), np.asarray(expert)[episode]
+        return np.stack([rewards[:, step_expert == k].mean(1) for k in range(n_experts)], 1)
+
+    with pytest.raises(AssertionError):
+        exercises.check_expert_returns(pooled)
