@@ -514,19 +514,23 @@ def reward_checks(pattern: str, root=None) -> dict[str, dict]:
     return checks
 
 
-def reward_verdict(name: str, check: dict, row: int, rival: int) -> str:
+def reward_verdict(name: str, check: dict, row: int, experts: list[str]) -> str:
     """One sentence of a reward check on preference ``row`` (Chapter 6.4): how many preferences rank their own
-    expert first, how far the row's own expert leads expert ``rival`` under the learned reward, the run's own
-    policy against its expert there, and how far apart the preferences' rewards lie, in units of their size
-    (the consensus term over the n − 1 other preferences, over the mean ‖r_own‖)."""
+    expert first; on this row, which expert's demonstrations come first under the learned reward, and the row's
+    own expert's score; the run's own policy there; and how far apart the preferences' rewards lie, in units of
+    their size (the consensus term over the n − 1 other preferences, over the mean ‖r_own‖)."""
     learned = np.asarray(check["learned"])
-    lead = learned[row, row] - learned[row, rival]
+    first = int(np.argmax(learned[row]))
     spread = check["consensus"] / (len(learned) - 1) / check["reward_norm"]
-    said = [f"{name}: {sum(check['learned_agrees'])} of {len(learned)} preferences rank their own expert first",
-            f"the row's expert leads by {lead:.0f}"]
+    scores = ", ".join(f"{e} {v:.0f}" for e, v in zip(experts, learned[row]))
+    said = f"{name}: {sum(check['learned_agrees'])} of {len(learned)} preferences rank their own expert first; "
+    if first == row:
+        said += f"this one does ({scores})"
+    else:
+        said += f"this one ranks the {experts[first]} expert first ({scores})"
     if "policy_learned" in check:
-        said.append(f"its own policy scores {check['policy_learned'][row] - learned[row, row]:+.0f} against it")
-    return ", ".join(said) + f", the preferences' rewards lie {spread:.1f} times their size apart"
+        said += f", and its own policy scores {check['policy_learned'][row]:.0f}"
+    return said + f"; the preferences' rewards lie {spread:.1f} times their size apart"
 
 
 def level_table(runs: dict[str, list[dict]], prefs: dict[str, list], setting: str = "",

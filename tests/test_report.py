@@ -429,14 +429,17 @@ def test_reward_check_table_bolds_each_rows_best_expert_and_counts_agreement():
 
 
 def test_reward_verdict_reads_the_row_of_one_preference():
-    check = {"preferences": [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]], "learned": [[5, 1, 0], [1, 4, 2], [0, 0, 3]],
-             "learned_agrees": [True, True, True], "consensus": 3.0, "reward_norm": 0.5,
+    check = {"preferences": [[0.9, 0.1], [0.5, 0.5], [0.1, 0.9]], "learned": [[5, 1, 0], [1, 4, 7], [0, 0, 3]],
+             "learned_agrees": [True, False, True], "consensus": 3.0, "reward_norm": 0.5,
              "policy_learned": [4.0, 1.0, 3.5]}
-    said = report.reward_verdict("MOIQ", check, row=1, rival=0)
-    assert said == ("MOIQ: 3 of 3 preferences rank their own expert first, the row's expert leads by 3, "
-                    "its own policy scores -3 against it, the preferences' rewards lie 3.0 times their size apart")
+    names = ["fast", "mid", "slow"]
+    said = report.reward_verdict("MOIQ", check, row=1, experts=names)
+    assert said == ("MOIQ: 2 of 3 preferences rank their own expert first; this one ranks the slow expert first "
+                    "(fast 1, mid 4, slow 7), and its own policy scores 1; the preferences' rewards lie 3.0 times "
+                    "their size apart")
     del check["policy_learned"]
-    assert "own policy" not in report.reward_verdict("MOIQ", check, row=0, rival=2)
+    said = report.reward_verdict("MOIQ", check, row=0, experts=names)
+    assert "this one does (fast 5, mid 1, slow 0);" in said and "own policy" not in said
 
 
 def test_reward_checks_name_each_file_by_its_run(tmp_path):
