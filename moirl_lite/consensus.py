@@ -76,8 +76,9 @@ def load_learner(state: dict, config: TrainConfig, demos: Demonstrations):
     return agent
 
 
-def _scored(agent, demos: Demonstrations, W: np.ndarray, seed: int):
-    """(learned, true, consensus, reward_norm) of :func:`reward_check` on ``demos``, grouped by true preference."""
+def _scored(agent, demos: Demonstrations, W: np.ndarray, seed: int, limit: int, pad: bool = True):
+    """(learned, true, consensus, reward_norm) of :func:`reward_check` on ``demos``, grouped by true preference;
+    with ``pad`` and an absorbing state, each fall's steps left to ``limit`` earn ω_jᵀr_j(s_abs)."""
     expert = demos.preference_index(W, "preference")
     source = expert_batch_source(demos, W, episode_labels=expert)
     torch.manual_seed(seed)
@@ -88,6 +89,9 @@ def _scored(agent, demos: Demonstrations, W: np.ndarray, seed: int):
         own = rewards[source.pref, torch.arange(len(source))]
     scalar = torch.einsum("ntd,nd->nt", rewards, torch.as_tensor(W, dtype=rewards.dtype)).numpy()
     learned = episode_returns(scalar, demos.episode_index(), expert, len(W))
+    if pad and agent.absorbing:
+        left = steps_after_falls(demos, limit)
+        learned += np.outer(absorbing_rewards(agent, W), [left[expert == k].mean() for k in range(len(W))])
     true = episode_returns((demos.reward.astype(np.float64) @ W.T).T, demos.episode_index(), expert, len(W))
     return learned, true, consensus, float(own.norm(dim=-1).mean())
 
@@ -107,12 +111,10 @@ def time_limit(env_id: str) -> int | None:
     return limit
 
 
-def steps_after_falls(plays: Demonstrations, n_prefs: int, limit: int) -> np.ndarray:
-    """Per preference (episodes in preference order, equally many each), the mean over its episodes of the steps
-    left to the time limit ``limit`` after a fall; 0 for an episode that ran out of time (Chapter 6.4)."""
-    fell = np.array([plays.terminated[plays.episode_index() == e].any() for e in range(plays.n_episodes)])
-    left = np.where(fell, limit - plays.lengths, 0)
-    return left.reshape(n_prefs, -1).mean(1)
+def steps_after_falls(demos: Demonstrations, limit: int) -> np.ndarray:
+    """Per trajectory, the steps left to the time limit ``limit`` after it fell; 0 where it ran out of time."""
+    fell = np.array([demos.terminated[demos.episode_index() == e].any() for e in range(demos.n_episodes)])
+    return np.where(fell, limit - demos.lengths, 0)
 
 
 def reward_check(agent, demos: Demonstrations, preferences, seed: int = 0, policy_episodes: int = 0) -> dict:
@@ -122,24 +124,23 @@ def reward_check(agent, demos: Demonstrations, preferences, seed: int = 0, polic
     ``preference``. Returns ``learned`` and ``true`` (n × n, :func:`episode_returns`), which rows each agrees
     with (:func:`agrees`), and ``consensus``, the β term of Eq. 6 (Σ_j ‖r_own − r_j‖₂) averaged over the
     demonstrations' steps, beside ``reward_norm``, the mean ‖r_own‖₂, for scale. V(s′) uses one sample of π.
+    Where the agent has an absorbing state, a trajectory that falls after L steps also earns (H − L)·ω_jᵀr_j(s_abs)
+    under the learned reward, H the environment's time limit: the steps it no longer plays, as DAC values them.
 
     With ``policy_episodes`` > 0 the agent's own actor (its mean action) also plays that many episodes per
     preference from the reset seeds ``seed``, ``seed + 1``, ...: ``policy_learned`` and ``policy_true`` are
-    their mean returns under ω_j's learned and true reward, ``policy_length`` their mean length. Where the agent
-    has an absorbing state, an episode that falls after L steps also earns (H − L)·ω_jᵀr_j(s_abs) under the
-    learned reward, H the environment's time limit: the steps it no longer plays, as DAC values them. A policy that scores above its expert under the learned reward exploits it; one below it has not
-    learned to maximize it."""
+    their mean returns under ω_j's learned and true reward, ``policy_length`` their mean length. A policy that
+    scores above its expert under the learned reward exploits it; one below it has not learned to maximize it."""
     W = np.asarray(preferences, dtype=np.float64)
-    learned, true, consensus, norm = _scored(agent, demos, W, seed)
+    limit = time_limit(demos.env_id) or int(demos.lengths.max())
+    learned, true, consensus, norm = _scored(agent, demos, W, seed, limit)
     out = {"preferences": W.tolist(), "learned": learned.tolist(), "true": true.tolist(),
            "learned_agrees": agrees(learned), "true_agrees": agrees(true), "consensus": consensus, "reward_norm": norm}
     if policy_episodes > 0:
         act = actor_policy(agent.actor)
         plays = concatenate(*(collect_demonstrations(act, demos.env_id, w, policy_episodes, seed) for w in W))
-        mine, theirs, _, _ = _scored(agent, plays, W, seed)
-        length = plays.lengths.reshape(len(W), policy_episodes).mean(1)
-        limit = time_limit(demos.env_id) or int(max(demos.lengths.max(), plays.lengths.max()))
-        after = absorbing_rewards(agent, W) * steps_after_falls(plays, len(W), limit) if agent.absorbing else 0.0
-        out.update(policy_learned=(np.diag(mine) + after).tolist(), policy_true=np.diag(theirs).tolist(),
-                   policy_length=length.tolist(), policy_episodes=policy_episodes)
+        mine, theirs, _, _ = _scored(agent, plays, W, seed, limit)
+        out.update(policy_learned=np.diag(mine).tolist(), policy_true=np.diag(theirs).tolist(),
+                   policy_length=plays.lengths.reshape(len(W), policy_episodes).mean(1).tolist(),
+                   policy_episodes=policy_episodes)
     return out

@@ -77,8 +77,7 @@ def test_reward_check_command_reads_a_runs_checkpoint_and_refuses_an_expert_run(
         run(["reward-check", "--checkpoint", str(tmp_path / "expert0" / "checkpoint.pt"), "--demos", str(demos)])
 
 
-def test_reward_check_plays_the_agents_own_policy_and_pads_its_falls_with_the_absorbing_reward():
-    from moirl_lite.consensus import absorbing_rewards, steps_after_falls
+def test_reward_check_plays_the_agents_own_policy():
     from moirl_lite.demos import collect_demonstrations, concatenate
     from moirl_lite.evaluate import actor_policy
 
@@ -88,26 +87,38 @@ def test_reward_check_plays_the_agents_own_policy_and_pads_its_falls_with_the_ab
     agent = MOIQ(2, 2, prefs, hidden=(8, 8), absorbing=True)
     out = reward_check(agent, demos, prefs, seed=5, policy_episodes=2)
     plays = concatenate(*(collect_demonstrations(actor_policy(agent.actor), demos.env_id, w, 2, seed=5) for w in prefs))
-    lengths = plays.lengths.reshape(2, 2).mean(1)
-    np.testing.assert_allclose(out["policy_length"], lengths)
+    np.testing.assert_allclose(out["policy_length"], plays.lengths.reshape(2, 2).mean(1))
     np.testing.assert_allclose(out["policy_true"], (plays.vector_returns() @ np.asarray(prefs).T).reshape(2, 2, 2)
                                .mean(1).diagonal())  # episode i of preference j under ω_j
-    as_demos = np.diag(reward_check(agent, plays, prefs, seed=5)["learned"])  # each preference's own episodes
-    left = steps_after_falls(plays, 2, 100)  # DST's time limit
-    padding = absorbing_rewards(agent, np.asarray(prefs)) * left
-    np.testing.assert_allclose(out["policy_learned"], as_demos + padding, rtol=1e-6)
+    as_demos = reward_check(agent, plays, prefs, seed=5)["learned"]  # each preference's own episodes: the diagonal
+    np.testing.assert_allclose(out["policy_learned"], np.diag(as_demos))
     assert out["policy_episodes"] == 2
     no_play = reward_check(agent, demos, prefs, seed=5)
     assert "policy_learned" not in no_play and no_play["learned"] == out["learned"]
 
 
-def test_steps_after_falls_count_only_the_episodes_that_fell():
+def test_a_fall_earns_the_absorbing_reward_for_the_steps_left_to_the_time_limit():
+    from moirl_lite.consensus import _scored, absorbing_rewards
+
     prefs = [[0.8, 0.2], [0.3, 0.7]]
-    plays = tiny_demos(np.random.default_rng(2), prefs, per_expert=2, length=5)
-    ends = plays.starts + plays.lengths - 1
-    plays.terminated[ends[[0, 3]]] = True  # episodes 0 (ω_0) and 3 (ω_1) fell at step 5 of 8
+    demos = tiny_demos(np.random.default_rng(3), prefs, per_expert=2, length=5)
+    demos.terminated[demos.starts[[0, 3]] + 4] = True  # episodes 0 (expert 0) and 3 (expert 1) fall at step 5
+    torch.manual_seed(0)
+    agent = MOIQ(2, 2, prefs, hidden=(8, 8), absorbing=True)
+    W = np.asarray(prefs)
+    padded, *_ = _scored(agent, demos, W, seed=1, limit=8)
+    plain, *_ = _scored(agent, demos, W, seed=1, limit=8, pad=False)
+    # 3 steps left in one of each expert's two episodes: 1.5 on average, at each row's absorbing reward
+    np.testing.assert_allclose(padded - plain, np.outer(absorbing_rewards(agent, W), [1.5, 1.5]))
+    assert absorbing_rewards(agent, W) @ [1.0, 1.0] != 0  # the padding is exercised
+
+
+def test_steps_after_falls_count_only_the_episodes_that_fell():
     from moirl_lite.consensus import steps_after_falls
 
-    np.testing.assert_allclose(steps_after_falls(plays, 2, 8), [1.5, 1.5])
+    prefs = [[0.8, 0.2], [0.3, 0.7]]
+    plays = tiny_demos(np.random.default_rng(2), prefs, per_expert=2, length=5)
+    plays.terminated[plays.starts[[0, 3]] + 4] = True  # episodes 0 and 3 fell at step 5 of 8
+    np.testing.assert_array_equal(steps_after_falls(plays, 8), [3, 0, 0, 3])
     plays.terminated[:] = False
-    np.testing.assert_allclose(steps_after_falls(plays, 2, 8), [0.0, 0.0])
+    np.testing.assert_array_equal(steps_after_falls(plays, 8), [0, 0, 0, 0])
