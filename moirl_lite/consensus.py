@@ -46,7 +46,7 @@ def agrees(returns: np.ndarray) -> list[bool]:
 
 
 def read_checkpoint(path) -> dict:
-    """A training run folder's ``checkpoint.pt``, or a one-line error naming what the file is not."""
+    """A training run folder's ``checkpoint.pt``, or a one-line error naming what the file is not (Chapter 6.4)."""
     try:
         state = load_checkpoint(Path(path))
     except Exception as err:  # torch raises pickle, zip and runtime errors alike for a file that is not one
@@ -66,7 +66,8 @@ def learner_config(state: dict, source="the checkpoint") -> TrainConfig:
 
 
 def load_learner(state: dict, config: TrainConfig, demos: Demonstrations):
-    """The agent as the checkpoint ``state`` left it; ``demos`` rebuild its observation scaling (obs_norm)."""
+    """The agent as the checkpoint ``state`` left it; ``demos`` rebuild its observation scaling (obs_norm;
+    Chapter 6.4)."""
     if demos.env_id != config.env_id:
         raise ValueError(f"Demonstrations are from {demos.env_id!r}, the run is on {config.env_id!r}.")
     env = make_env(config.env_id)
@@ -97,14 +98,15 @@ def _scored(agent, demos: Demonstrations, W: np.ndarray, seed: int, limit: int, 
 
 
 def absorbing_rewards(agent, W: np.ndarray) -> np.ndarray:
-    """ω_jᵀ r_j(s_abs) = (1 − γ)·ω_jᵀQ(s_abs, ω_j) per preference: what each step after a fall earns (DAC)."""
+    """ω_jᵀ r_j(s_abs) = (1 − γ)·ω_jᵀQ(s_abs, ω_j) per preference: what each step after a fall earns (DAC;
+    Eq. 3 at the absorbing state, Chapter 4; used in Chapter 6.4)."""
     with torch.no_grad():
         q_abs = agent.critic.absorbing_value(torch.as_tensor(W, dtype=torch.float32)).double().numpy()
     return (1 - agent.gamma) * (q_abs * W).sum(-1)
 
 
 def time_limit(env_id: str) -> int | None:
-    """The environment's registered episode limit (gymnasium's TimeLimit), None where it has none."""
+    """The environment's registered episode limit (gymnasium's TimeLimit), None where it has none (Chapter 6.4)."""
     env = make_env(env_id)
     limit = env.spec.max_episode_steps if env.spec is not None else None
     env.close()
@@ -112,7 +114,8 @@ def time_limit(env_id: str) -> int | None:
 
 
 def steps_after_falls(demos: Demonstrations, limit: int) -> np.ndarray:
-    """Per trajectory, the steps left to the time limit ``limit`` after it fell; 0 where it ran out of time."""
+    """Per trajectory, the steps left to the time limit ``limit`` after it fell; 0 where it ran out of time
+    (Chapter 6.4)."""
     fell = np.array([demos.terminated[demos.episode_index() == e].any() for e in range(demos.n_episodes)])
     return np.where(fell, limit - demos.lengths, 0)
 
