@@ -116,7 +116,7 @@ def time_limit(env_id: str) -> int | None:
 def steps_after_falls(demos: Demonstrations, limit: int) -> np.ndarray:
     """Per trajectory, the steps left to the time limit ``limit`` after it fell; 0 where it ran out of time
     (Chapter 6.4)."""
-    fell = np.array([demos.terminated[demos.episode_index() == e].any() for e in range(demos.n_episodes)])
+    fell = demos.terminated[demos.starts + demos.lengths - 1]  # only a last step may end a trajectory
     return np.where(fell, limit - demos.lengths, 0)
 
 

@@ -316,6 +316,7 @@ def check_kept_success_rate(fn: Callable, n_trials: int = 200, seed: int = 0) ->
     return _report("the kept network", n_trials)
 
 
+@exercise_check("each expert under each reward")
 def check_expert_returns(fn: Callable, n_trials: int = 200, seed: int = 0) -> int:
     """Exercise 6.4: ``fn(rewards, episode, expert, n_experts)`` returns M[j, k], the mean over expert k's
     episodes of each episode's summed ``rewards[j]`` (:func:`moirl_lite.consensus.episode_returns`)."""

@@ -514,6 +514,12 @@ def reward_checks(pattern: str, root=None) -> dict[str, dict]:
     return checks
 
 
+def reward_spread(check: dict) -> float:
+    """How far apart a reward check's preferences' rewards lie, in units of their size (Chapter 6.4): the
+    consensus term Σ_j ‖r_own − r_j‖₂ over the n − 1 other preferences, over the mean ‖r_own‖₂."""
+    return check["consensus"] / (len(check["preferences"]) - 1) / check["reward_norm"]
+
+
 def reward_verdict(name: str, check: dict, row: int, experts: list[str]) -> str:
     """One sentence of a reward check on preference ``row`` (Chapter 6.4): how many preferences rank their own
     expert first; on this row, which expert's demonstrations come first under the learned reward, and the row's
@@ -521,7 +527,7 @@ def reward_verdict(name: str, check: dict, row: int, experts: list[str]) -> str:
     their size (the consensus term over the n − 1 other preferences, over the mean ‖r_own‖)."""
     learned = np.asarray(check["learned"])
     first = int(np.argmax(learned[row]))
-    spread = check["consensus"] / (len(learned) - 1) / check["reward_norm"]
+    spread = reward_spread(check)
     scores = ", ".join(f"{e} {v:.0f}" for e, v in zip(experts, learned[row]))
     said = f"{name}: {sum(check['learned_agrees'])} of {len(learned)} preferences rank their own expert first; "
     if first == row:
