@@ -92,6 +92,18 @@ def single_preference_runs(folder: str, learner: str, n_prefs: int, root=None) -
             for s in range(seeds)]
 
 
+def single_preference_scores(folder: str, learner: str, n_prefs: int, root=None) -> np.ndarray | None:
+    """Seeds × preferences held-out normalized returns of a one-preference learner's files
+    ``<learner>_pref<j>_seed<s>.json``, NaN where a seed has not run that preference: Table 5's GAIL row while
+    its runs land one at a time (Chapter 6). None if no preference has run."""
+    files = [maybe_runs(f"{folder}/{learner}_pref{j}_seed*.json", root) or [] for j in range(n_prefs)]
+    by_seed = [{_file_seed(r): r["results"]["test"]["normalized_return"][0] for r in f} for f in files]
+    seeds = sorted(set().union(*by_seed))
+    if not seeds:
+        return None
+    return np.array([[d.get(s, np.nan) for d in by_seed] for s in seeds], dtype=float)
+
+
 def best_within(folder: str, learner: str, n_prefs: int, max_step: int, root=None) -> np.ndarray | None:
     """Seeds × preferences: a one-preference learner's best periodic evaluation up to ``max_step`` environment
     steps, as a normalized return (against its file's random and expert scores). Table 5's "best" protocol at a
@@ -145,9 +157,20 @@ def per_pref(values) -> str:
 
 
 def cell(values, j: int) -> str:
-    """Preference ``j``'s mean over seeds, ``± std`` when there is more than one seed."""
-    m, s = mean_std(values)
-    return f"{m[j]:.2f}" + (f" ± {s[j]:.2f}" if len(values) > 1 else "")
+    """Preference ``j``'s mean over seeds, ``± std`` when there is more than one seed; NaN entries (a seed
+    that has not run this preference, :func:`single_preference_scores`) are left out, "not run" if all are."""
+    column = np.asarray(values, dtype=float)[:, j]
+    column = column[~np.isnan(column)]
+    if column.size == 0:
+        return "not run"
+    m, s = mean_std(column)
+    return f"{m:.2f}" + (f" ± {s:.2f}" if column.size > 1 else "")
+
+
+def seed_count(values) -> str:
+    """Table 5's "seeds" cell: how many seeds a row has, per preference where they differ ("1 / 0 / 0")."""
+    counts = (~np.isnan(np.asarray(values, dtype=float))).sum(0)
+    return str(counts[0]) if (counts == counts[0]).all() else " / ".join(map(str, counts))
 
 
 def cells(values) -> str:
@@ -158,7 +181,8 @@ def cells(values) -> str:
 def table5(task: str, prefs, learners: dict[str, np.ndarray | None], paper: dict[str, str] | None = None) -> str:
     """Table 5's layout for one task: a row per learner, our mean ± std beside the paper's cell per preference.
 
-    ``learners`` maps a row name to its seeds × preferences array (None: not run yet); ``paper`` maps a row name
+    ``learners`` maps a row name to its seeds × preferences array (None: not run yet; NaN where a seed has not
+    run a preference, :func:`single_preference_scores`); ``paper`` maps a row name
     to its name in :data:`PAPER_TABLE5` (paper rows without ours, such as GAIL, are shown with their numbers)."""
     cited_rows = PAPER_TABLE5.get(task, {})
     paper = paper or {}
@@ -170,7 +194,7 @@ def table5(task: str, prefs, learners: dict[str, np.ndarray | None], paper: dict
         if values is None:
             rows.append(f"| {name} | 0 | " + " | ".join(f"not run | {cited(j)}" for j in range(len(prefs))) + " |")
         else:
-            rows.append(f"| {name} | {len(values)} | " +
+            rows.append(f"| {name} | {seed_count(values)} | " +
                         " | ".join(f"{cell(values, j)} | {cited(j)}" for j in range(len(prefs))) + " |")
     for name, values in cited_rows.items():
         if name not in paper.values():
@@ -336,7 +360,8 @@ def annotation_table(regimes: dict[str, list[dict]], prefs) -> str:
 def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None = None, seed: int = 0) -> str:
     """The IQM rows of Chapter 6.7 (Agarwal et al. 2021): per task and learner, the interquartile mean of its
     seeds × preferences normalized returns, a 95 % stratified-bootstrap interval over ``reps`` resamples
-    (default 2 000, 200 in fast mode), and the plain mean."""
+    (default 2 000, 200 in fast mode), and the plain mean. A seed that has not run every preference (NaN) is
+    left out."""
     from .config import budget
     from .metrics import iqm, iqm_interval
 
@@ -345,7 +370,9 @@ def iqm_table(table5: dict[str, dict[str, np.ndarray | None]], reps: int | None 
             "|---|---|---|---|---|---|"]
     for task, learners in table5.items():
         for name, values in learners.items():
-            if values is None:
+            if values is not None:  # only the seeds that have run every preference
+                values = values[~np.isnan(values).any(1)]
+            if values is None or not len(values):
                 continue
             interval = "– (one run)"
             if len(values) > 1:

@@ -42,6 +42,22 @@ def test_iq_files_merge_into_one_run_per_seed(root):
                                [[0.0, 0.2, 0.4]])
 
 
+def test_gail_cells_fill_in_one_preference_at_a_time(root):
+    assert report.single_preference_scores("mujoco/walker", "gail", 3, root) is None
+    fake_run(root, "gail_pref0_seed0", [1.06])
+    fake_run(root, "gail_pref0_seed2", [0.96])  # seed 2 of preference 0 before seed 0 of the others
+    fake_run(root, "gail_pref1_seed0", [0.5])
+    scores = report.single_preference_scores("mujoco/walker", "gail", 3, root)
+    np.testing.assert_allclose(scores, [[1.06, 0.5, np.nan], [0.96, np.nan, np.nan]])
+    assert report.cell(scores, 0) == "1.01 ± 0.05" and report.cell(scores, 1) == "0.50"
+    assert report.cell(scores, 2) == "not run"
+    row = report.table5("walker", PREFS, {"GAIL": scores}, {"GAIL": "GAIL"}).splitlines()[2]
+    assert row == "| GAIL | 2 / 1 / 0 | 1.01 ± 0.05 | 0.36 | 0.50 | 0.53 | not run | 0.96 |", row
+    assert "| GAIL |" not in report.iqm_table({"walker": {"GAIL": scores}})  # no seed has every preference
+    scores[0, 2] = 0.7  # seed 0 complete: it alone enters the IQM
+    assert "| Mo-Walker | GAIL | 1 × 3 | 0.75 | – (one run) | 0.75 |" in report.iqm_table({"walker": {"GAIL": scores}})
+
+
 def test_per_preference_files_merge_by_seed_not_by_order(root):
     (root / "results/mujoco/walker/iq_pref2_seed0.json").unlink()  # seed 0 of one preference is being rerun
     runs = report.iq_runs("mujoco/walker", 3, root)
