@@ -107,6 +107,15 @@ def main() -> None:
     if args.reward == "gymnasium":
         env = gymnasium_reward(env)
     start, git, history = time.perf_counter(), git_commit(), []
+    command = ["python", "benchmarks/crosscheck_sac.py", *sys.argv[1:]]
+
+    def save(done: bool) -> None:
+        """The curve so far, written atomically after every evaluation: a run cut short keeps its rows."""
+        best = max(history, key=lambda row: row["scalar_return"])
+        write_results(args.results, {"env_id": env_id, "preference": preference.tolist(), "reward": args.reward,
+                                     "history": history, "best_step": best["step"], "complete": done},
+                      provenance(vars(args), args.seed, time.perf_counter() - start, command, git=git))
+
     bar = tqdm(total=args.steps, desc=f"{args.impl} SAC {args.task}", unit="step", mininterval=30)
 
     class Evaluations(BaseCallback):
@@ -116,6 +125,8 @@ def main() -> None:
                 row = {"step": self.num_timesteps, **evaluate(self.model, eval_env, args.episodes, PERIODIC_SEED)}
                 history.append(row)
                 bar.set_postfix(ret=f"{row['scalar_return']:.0f}", speed=f"{row['speed']:.2f}")
+                if args.results:
+                    save(done=False)
             return True
 
     model = SAC("MlpPolicy", env, learning_rate=3e-4, buffer_size=args.steps, learning_starts=5_000,
@@ -127,10 +138,7 @@ def main() -> None:
     print(f"best at step {best['step']}: ωᵀR {best['scalar_return']:.0f}, {best['speed']:.2f} m/s; "
           f"fastest evaluation {max(row['speed'] for row in history):.2f} m/s")
     if args.results:
-        command = ["python", "benchmarks/crosscheck_sac.py", *sys.argv[1:]]
-        write_results(args.results, {"env_id": env_id, "preference": preference.tolist(), "reward": args.reward,
-                                     "history": history, "best_step": best["step"]},
-                      provenance(vars(args), args.seed, time.perf_counter() - start, command, git=git))
+        save(done=True)
 
 
 if __name__ == "__main__":
