@@ -28,7 +28,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .files import check_folder, check_input, check_output
-from .train_config import CONSENSUS_GRAD, REGULARIZERS, SINGLE_PREFERENCE, TrainConfig, config_from_dict
+from .train_config import (
+    CONSENSUS_GRAD,
+    CRITICS,
+    REGULARIZERS,
+    SINGLE_PREFERENCE,
+    TrainConfig,
+    config_from_dict,
+)
 
 if TYPE_CHECKING:
     from .agents.gail import GAILConfig
@@ -417,6 +424,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--fixed-start", action="store_true", help="no exploring starts")
     p.add_argument("--keep-best", dest="keep_best", action="store_true",
                    help="save the network of the best periodic evaluation instead of the last (tasks where SAC falls)")
+    p.add_argument("--critic", choices=CRITICS,
+                   help="'vector' (default): Q ∈ ℝᵈ; 'scalar': ωᵀQ alone, a single-objective SAC (Chapter 6.2)")
     p.add_argument("--out", required=True, help="where to save the expert's actor (.pt)")
     p.set_defaults(func=cmd_train_expert)
 

@@ -98,7 +98,7 @@ def build_agent(config: TrainConfig, obs_space, act_space, demos: Demonstrations
     dims = (obs_space.shape[0], act_space.shape[0], config.preferences)
     if config.algo == "sac":
         return SAC(*dims, lr=config.lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,
-                   learn_alpha=config.learn_alpha, **kw)
+                   learn_alpha=config.learn_alpha, scalar_critic=config.critic == "scalar", **kw)
     if config.algo in ("moiq", "moiq_pa", "iq"):
         return MOIQ(*dims, beta=config.beta if config.algo in ("moiq", "moiq_pa") else 0.0, critic_lr=config.critic_lr,
                     actor_lr=config.actor_lr, gamma=config.gamma, tau=config.tau, alpha=config.alpha,

@@ -20,6 +20,7 @@ class TrainingDiverged(RuntimeError):
 ALGOS = ("sac", "moiq", "moiq_pa", "iq", "bc", "gail_sac")
 SINGLE_PREFERENCE = ("iq", "gail_sac")  # one learner per preference, on that preference's demonstrations
 CONSENSUS_GRAD = ("all", "own", "others")  # which rewards the consensus penalty moves (agents.iq.consensus_penalty)
+CRITICS = ("vector", "scalar")  # what a SAC expert's critic learns (agents.sac.SAC)
 REGULARIZERS = ("weighted", "vector")  # what MOIQ's χ² regularizer ψ penalizes (agents.iq.chi2_regularizer; paper A.7)
 
 
@@ -43,6 +44,7 @@ class TrainConfig:
     alpha: float = 0.2  # SAC: initial temperature; MOIQ/IQ: fixed temperature
     learn_alpha: bool = True
     random_start: bool = False  # exploring starts (only ContinuousDST understands this)
+    critic: str = "vector"  # SAC: "vector" learns Q ∈ ℝᵈ; "scalar" learns ωᵀQ alone, a single-objective SAC
     # MOIQ / IQ
     beta: float = 5.0
     critic_lr: float = 3e-4
@@ -103,7 +105,7 @@ _RANGES = {
     "disc_grad_penalty": (0, None, True), "actor_average": (0, 1, True),
 }
 _CHOICES = {"algo": ALGOS, "iq_loss": ("value", "v0"), "obs_norm": ("box", "demos"), "expert_mix": ("halves", "pooled"),
-            "consensus_grad": CONSENSUS_GRAD, "regularizer": REGULARIZERS}
+            "consensus_grad": CONSENSUS_GRAD, "regularizer": REGULARIZERS, "critic": CRITICS}
 
 
 def _kind(f) -> str:

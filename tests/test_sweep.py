@@ -30,7 +30,7 @@ def argvs(jobs, pattern=None):
 
 @pytest.mark.parametrize("toml, fixture, pattern", [
     ("dst", "dst", None), ("dst_pa", "dst_pa", None), ("replays", "replays", None),
-    ("mujoco_experts", "mujoco_experts", None), ("mujoco_experts", "mujoco_experts_ant_humanoid", "[ah][nu]*/*"),
+    ("mujoco_experts", "mujoco_experts", None), ("mujoco_experts", "mujoco_experts_ant_humanoid", "[ah][nu]*/[ed]*"),
     ("mujoco", "mujoco", None), ("mujoco", "mujoco_300k", "*/moiq_beta5_300k_*"),
 ])
 def test_sweep_files_reproduce_the_old_scripts(toml, fixture, pattern):

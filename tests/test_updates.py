@@ -77,6 +77,46 @@ def test_sac_update_equals_its_equations_by_hand():
         torch.testing.assert_close(t_new, torch.lerp(t_old, c_new, 0.3))
 
 
+def test_scalar_critic_learns_the_scalar_backup_of_the_preferences_reward():
+    """scalar_critic: one output per head, y = ωᵀr + γ(1 − done)(Q̄_k*(s′,ã′) − α log π(ã′|s′)) with k* the
+    smaller head, and the actor minimizes α log π − min_k Q_k: single-objective SAC on ωᵀr."""
+    torch.manual_seed(0)
+    sac = SAC(3, 2, PREFS, hidden=(8,), gamma=0.9, tau=0.3, alpha=0.5, scalar_critic=True)
+    before = copy.deepcopy(sac)
+    b = tiny_batch()
+    w = torch.tensor(PREFS)[b.pref]
+    torch.manual_seed(1)
+    with torch.no_grad():
+        a2, logp2 = before.actor.sample(b.next_obs, w)
+        q2 = before.critic_target(b.next_obs, a2, w)[..., 0]  # (2, B)
+        y = (b.reward * w).sum(-1) + 0.9 * (1 - b.done) * (q2.min(0).values - 0.5 * logp2)
+        critic_loss = ((before.critic(b.obs, b.act, w)[..., 0] - y) ** 2).mean()
+        a, logp = before.actor.sample(b.obs, w)
+    torch.manual_seed(1)
+    info = sac.update(b)
+    assert sac.critic(b.obs, b.act, w).shape == (2, len(b.pref), 1)
+    assert info["critic_loss"] == pytest.approx(float(critic_loss), rel=1e-5)
+    with torch.no_grad():
+        q = sac.critic(b.obs, a, w)[..., 0].min(0).values
+    assert info["actor_loss"] == pytest.approx(float((0.5 * logp - q).mean()), rel=1e-5)
+
+
+def test_with_one_objective_the_scalar_and_vector_critics_are_one_sac():
+    """d = 1, ω = [1]: ωᵀQ is Q, so both critics take the same steps from the same initial weights."""
+    b = tiny_batch()
+    batch = Batch(b.obs, b.act, b.reward[:, :1], b.next_obs, b.done, torch.zeros_like(b.pref))
+    agents = []
+    for scalar in (False, True):
+        torch.manual_seed(0)
+        agents.append(SAC(3, 2, [[1.0]], hidden=(8,), scalar_critic=scalar))
+        for _ in range(3):
+            agents[-1].update(batch)
+    for a, b in zip(params(agents[0].critic), params(agents[1].critic)):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    for a, b in zip(params(agents[0].actor), params(agents[1].actor)):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
 def test_sac_update_does_only_the_arithmetic_it_needs():
     """FLOPs of one SAC update, counted by torch, equal the count by hand: no product beyond those the
     equations need (the actor step takes no critic weight gradients; the first layers' inputs need none).
