@@ -152,6 +152,9 @@ def check_config(config: TrainConfig) -> None:
                          "otherwise nothing is learned.")
     if config.buffer_size < config.batch_size:
         raise ValueError(f"buffer_size ({config.buffer_size}) must hold at least one batch ({config.batch_size}).")
+    if config.critic != "vector" and config.algo != "sac":
+        raise ValueError(f"critic {config.critic!r} is a SAC expert's setting (train-expert); {config.algo} has its "
+                         "own critic.")
     if config.evaluate_trained and config.actor_average == 0:
         raise ValueError("evaluate_trained evaluates the trained actor beside its moving average: set actor_average "
                          "> 0 (without it the evaluations already play the trained actor).")

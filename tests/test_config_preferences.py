@@ -178,6 +178,7 @@ def test_plot_projections_draws_each_edges_two_moving_objectives():
     ({"gamma": 1.5}, "gamma"), ({"hidden": [64, 0]}, "hidden"), ({"buffer_size": 10}, "buffer_size"),
     ({"warmup": 30_000}, "warmup"), ({"iq_loss": "chi"}, "iq_loss"), ({"env_id": 3}, "env_id"),
     ({"window": 0}, "window"), ({"eval_episodes": 0}, "eval_episodes"), ({"lr": float("nan")}, "lr"),
+    ({"critic": "scalar"}, "critic"), ({"algo": "sac", "critic": "both"}, "critic"),
 ])
 def test_train_config_names_the_setting_it_refuses(bad, key):
     from moirl_lite.train_config import TrainConfig
