@@ -34,7 +34,12 @@ def argvs(jobs, pattern=None):
     ("mujoco", "mujoco", None), ("mujoco", "mujoco_300k", "*/moiq_beta5_300k_*"),
 ])
 def test_sweep_files_reproduce_the_old_scripts(toml, fixture, pattern):
-    assert argvs(sweep.load(ROOT / f"experiments/{toml}.toml"), pattern) == old_jobs(fixture)
+    expected = old_jobs(fixture)
+    if fixture == "mujoco_experts_ant_humanoid":  # their experts' critic is scalar since issue 27
+        at = lambda argv: argv.index("--keep-best") + 1
+        expected = [argv[:at(argv)] + ["--critic", "scalar"] + argv[at(argv):] if argv[0] == "train-expert"
+                    else argv for argv in expected]
+    assert argvs(sweep.load(ROOT / f"experiments/{toml}.toml"), pattern) == expected
 
 
 def test_the_ablations_are_the_old_scripts_optional_jobs():
