@@ -50,15 +50,19 @@ def test_mlp_is_the_sequential_it_stores_and_its_copy_owns_its_weights():
     assert torch.equal(net(x.clone()), plain(x.clone()))  # the original's weights did not move
 
 
+def sac_before_its_update(**kw):
+    """A small seeded SAC, its copy to compute the update by hand from, a batch and each row's ω."""
+    torch.manual_seed(0)
+    sac = SAC(3, 2, PREFS, hidden=(8,), gamma=0.9, tau=0.3, alpha=0.5, **kw)
+    b = tiny_batch()
+    return sac, copy.deepcopy(sac), b, torch.tensor(PREFS)[b.pref]
+
+
 def test_sac_update_equals_its_equations_by_hand():
     """y = r + γ(1 − done)(Q̄_k*(s′,ã′) − α log π(ã′|s′)), k* the head with the smaller ωᵀQ̄; critic loss
     Σ_d (Q − y)², mean over rows; actor loss α log π(ã|s) − min_k ωᵀQ_k(s,ã) with the updated critic;
     target ← lerp(target, critic, τ)."""
-    torch.manual_seed(0)
-    sac = SAC(3, 2, PREFS, hidden=(8,), gamma=0.9, tau=0.3, alpha=0.5)
-    before = copy.deepcopy(sac)
-    b = tiny_batch()
-    w = torch.tensor(PREFS)[b.pref]
+    sac, before, b, w = sac_before_its_update()
     torch.manual_seed(1)
     with torch.no_grad():
         a2, logp2 = before.actor.sample(b.next_obs, w)
@@ -80,11 +84,7 @@ def test_sac_update_equals_its_equations_by_hand():
 def test_scalar_critic_learns_the_scalar_backup_of_the_preferences_reward():
     """scalar_critic: one output per head, y = ωᵀr + γ(1 − done)(Q̄_k*(s′,ã′) − α log π(ã′|s′)) with k* the
     smaller head, and the actor minimizes α log π − min_k Q_k: single-objective SAC on ωᵀr."""
-    torch.manual_seed(0)
-    sac = SAC(3, 2, PREFS, hidden=(8,), gamma=0.9, tau=0.3, alpha=0.5, scalar_critic=True)
-    before = copy.deepcopy(sac)
-    b = tiny_batch()
-    w = torch.tensor(PREFS)[b.pref]
+    sac, before, b, w = sac_before_its_update(scalar_critic=True)
     torch.manual_seed(1)
     with torch.no_grad():
         a2, logp2 = before.actor.sample(b.next_obs, w)
