@@ -248,9 +248,10 @@ def swept_runs(folder: str, learner: str, root=None) -> list[dict] | None:
     return runs or None
 
 
-def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) -> dict | None:
+def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None, beta: float = 5) -> dict | None:
     """Table 6's β ablation, seed by seed: the seeds run with both β = 5 and β = 0, each pair's sweep and
     held-out scores, and the mean HV and EUM ratios β = 0 / β = 5 beside the paper's (Chapter 6.5).
+    ``beta`` names the penalty of ``runs5`` where it is not the paper's 5 (the paper's ratio stays β = 5's).
 
     Returns None where no seed has both runs. ``rows`` is the per-seed Markdown table; ``test5`` and ``test0``
     are the paired seeds' mean held-out returns per preference."""
@@ -261,7 +262,8 @@ def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) ->
     pairs = [(by_seed[0][s], by_seed[1][s]) for s in seeds]
     hv5, hv0, eum5, eum0 = (np.mean([p[b]["sweep"][k] for p in pairs]) for k in ("hv", "eum") for b in (0, 1))
     scores = lambda r: ", ".join(f"{v:.2f}" for v in r["test"]["normalized_return"])
-    rows = ["| task | seed | HV β = 5 (10⁶) | HV β = 0 (10⁶) | EUM β = 5 | EUM β = 0 | test return β = 5 | "
+    b = f"β = {beta:g}"
+    rows = [f"| task | seed | HV {b} (10⁶) | HV β = 0 (10⁶) | EUM {b} | EUM β = 0 | test return {b} | "
             "test return β = 0 |", "|---|---|---|---|---|---|---|---|"]
     rows += [f"| {TITLE.get(task, task)} | {s} | {a['sweep']['hv'] / 1e6:.1f} | {b['sweep']['hv'] / 1e6:.1f} | "
              f"{a['sweep']['eum']:.0f} | {b['sweep']['eum']:.0f} | {scores(a)} | {scores(b)} |"
@@ -269,7 +271,7 @@ def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None) ->
     gap_seed, (a, b) = max(zip(seeds, pairs), key=lambda sp: sp[1][0]["sweep"]["hv"] - sp[1][1]["sweep"]["hv"])
     (p_hv5, p_eum5), (p_hv0, p_eum0) = PAPER_TABLE6.get(task, ((np.nan, np.nan), (np.nan, np.nan)))
     tests = [np.mean([p[b]["test"]["normalized_return"] for p in pairs], axis=0) for b in (0, 1)]
-    return {"seeds": len(seeds), "rows": "\n".join(rows), "hv": hv0 / hv5, "eum": eum0 / eum5,
+    return {"seeds": len(seeds), "beta": beta, "rows": "\n".join(rows), "hv": hv0 / hv5, "eum": eum0 / eum5,
             "test5": tests[0], "test0": tests[1],
             "paper_hv": p_hv0 / p_hv5, "paper_eum": p_eum0 / p_eum5,
             "hv_wins": int(sum(p[0]["sweep"]["hv"] > p[1]["sweep"]["hv"] for p in pairs)),
@@ -284,16 +286,20 @@ def beta_verdict(task: str, pairs: dict | None) -> str:
     hv = "higher" if pairs["hv"] < 1 else "not higher"
     gap = np.mean(pairs["test5"]) - np.mean(pairs["test0"])
     seeds = f"{pairs['seeds']} seed{'s' if pairs['seeds'] > 1 else ''}"
+    beta = pairs.get("beta", 5)
+    seeds, paper = (seeds, "paper") if beta == 5 else (f"{seeds}, β = {beta:g}", "paper, β = 5")
     return (f"on {TITLE.get(task, task)} ({seeds}) the transfer HV with consensus is {hv} than without (β = 0 keeps "
-            f"{pairs['hv']:.2f} of it, EUM {pairs['eum']:.2f}; paper: {pairs['paper_hv']:.2f}), and the held-out "
+            f"{pairs['hv']:.2f} of it, EUM {pairs['eum']:.2f}; {paper}: {pairs['paper_hv']:.2f}), and the held-out "
             f"return is {per_pref([pairs['test5']])} with it against {per_pref([pairs['test0']])} without "
             f"({gap:+.2f} on average)")
 
 
 def beta_summary(pairs: dict[str, dict]) -> str:
-    """One row per task of :func:`beta_pairs`: HV wins and the ratios β = 0 / β = 5, ours beside the paper's."""
-    rows = ["| task | paired seeds | β = 5 has the higher HV | HV ratio β=0/β=5, ours | paper | EUM ratio, ours "
-            "| paper |", "|---|---|---|---|---|---|---|"]
+    """One row per task of :func:`beta_pairs`: HV wins and the ratios β = 0 / β = 5, ours beside the paper's
+    (which is β = 5's whatever the pairs' β)."""
+    b = "β = {:g}".format(next(iter(pairs.values()), {}).get("beta", 5))
+    rows = [f"| task | paired seeds | {b} has the higher HV | HV ratio β=0/{b.replace(' ', '')}, ours | paper, β = 5 "
+            "| EUM ratio, ours | paper |", "|---|---|---|---|---|---|---|"]
     rows += [f"| {TITLE.get(t, t)} | {v['seeds']} | {v['hv_wins']} of {v['seeds']} | {v['hv']:.2f} | "
              f"{v['paper_hv']:.2f} | {v['eum']:.2f} | {v['paper_eum']:.2f} |" for t, v in pairs.items()]
     return "\n".join(rows)

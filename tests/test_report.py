@@ -185,6 +185,18 @@ def test_beta_pairs_match_seeds_and_compare_ratios_with_the_paper():
     assert "| Mo-Hopper | 1 | 0 of 1 | 1.50 | 0.64 | 0.50 | 0.83 |" in report.beta_summary({"hopper": pairs})
 
 
+def test_beta_pairs_of_another_penalty_name_it_and_keep_the_papers_beta_5_ratio():
+    runs1, runs0 = [sweep_run(1, 2e6, 50.0, [0.8, 0.7])], [sweep_run(1, 3e6, 25.0, [0.5, 0.6])]
+    pairs = report.beta_pairs("hopper", runs1, runs0, beta=1)
+    assert pairs["rows"].splitlines()[0].startswith("| task | seed | HV β = 1 (10⁶) | HV β = 0 (10⁶) | EUM β = 1 |")
+    assert np.isclose(pairs["paper_hv"], 1129.97 / 1772.06)  # Table 6 has β = 5 only
+    said = report.beta_verdict("hopper", pairs)
+    assert said.startswith("on Mo-Hopper (1 seed, β = 1) the transfer HV") and "; paper, β = 5: 0.64)" in said
+    summary = report.beta_summary({"hopper": pairs}).splitlines()
+    assert summary[0].startswith("| task | paired seeds | β = 1 has the higher HV | HV ratio β=0/β=1, ours |")
+    assert summary[2] == "| Mo-Hopper | 1 | 0 of 1 | 1.50 | 0.64 | 0.50 | 0.83 |"
+
+
 def test_swept_runs_attach_each_transfer_file_to_the_run_of_its_seed(root):
     folder = root / "results/mujoco/walker/a7"
     for seed, hv in ((0, 5e6), (2, 7e6)):  # seed 1 trained but has no sweep yet; seed 2's sweep has no run
