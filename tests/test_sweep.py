@@ -68,6 +68,7 @@ def test_paper_full_covers_five_tasks_and_five_seeds():
     assert sorted({j.name.split("/")[0] for j in moiq}) == ["ant", "halfcheetah", "hopper", "humanoid", "walker"]
     assert len(moiq) == 25 and len([j for j in jobs if j.stage == "experts"]) == 3 * 4 + 5
     assert {j.flag("--steps") for j in moiq if j.name.startswith(("halfcheetah", "walker", "humanoid"))} == {"1000000"}
+    assert all(j.flag("--critic") == "scalar" for j in jobs if j.stage == "experts")  # the paper's SAC (A.7)
 
 
 GOOD = """
