@@ -18,16 +18,22 @@ PAPER_TABLE5 = {
     "halfcheetah": {"MOIQ": [0.94, 1.02, 0.93], "GAIL": [0.73, 0.69, 0.59], "IQ": [0.01, 0.03, 0.18]},
     "walker": {"MOIQ": [0.99, 0.79, 0.85], "GAIL": [0.36, 0.53, 0.96], "IQ": [0.99, 0.96, 0.90]},
     "hopper": {"MOIQ": [0.84, 1.27, 0.97], "GAIL": [1.05, 1.38, 1.01], "IQ": [0.92, 1.30, 1.01]},
+    "ant": {"MOIQ": [0.99, 0.91, 0.83], "GAIL": [1.06, 1.0, 0.87], "IQ": [0.89, 0.74, 1.03]},
+    "humanoid": {"MOIQ": [1.03, 0.81, 0.59, 0.64, 0.58], "GAIL": [0.05, 0.06, 0.03, 0.04, 0.05],
+                 "IQ": [0.02, 0.02, 0.05, 0.15, -0.04]},
 }
 #: Table 6 of the paper: (HV, EUM) of the transfer sweep with β = 5, then with β = 0.
 PAPER_TABLE6 = {
     "halfcheetah": ((3462.93, 5473.24), (3420.29, 5417.02)),
     "walker": ((4160.45, 2597.17), (3927.60, 2506.19)),
     "hopper": ((1772.06, 1841.25), (1129.97, 1536.20)),
+    "ant": ((9904.36, 1449.21), (9736.95, 1452.92)),
 }
 #: Table 1 (NMI, ENT) and Table 2 (normalized return per preference) of MOIQ-PA, low annotation.
-PAPER_TABLE1 = {"dst": (0.98, 0.03), "halfcheetah": (0.48, 0.37), "walker": (0.97, 0.02), "hopper": (1.0, 0.0)}
-PAPER_TABLE2 = {"halfcheetah": [0.74, 0.99, 0.86], "walker": [1.04, 0.93, 0.87], "hopper": [0.66, 1.02, 0.85]}
+PAPER_TABLE1 = {"dst": (0.98, 0.03), "halfcheetah": (0.48, 0.37), "walker": (0.97, 0.02), "hopper": (1.0, 0.0),
+                "ant": (0.74, 0.25), "humanoid": (0.06, 0.84)}
+PAPER_TABLE2 = {"halfcheetah": [0.74, 0.99, 0.86], "walker": [1.04, 0.93, 0.87], "hopper": [0.66, 1.02, 0.85],
+                "ant": [0.85, 0.87, 1.01], "humanoid": [1.06, 0.78, 0.63, 0.67, 0.74]}
 PAPER_LATENT = {  # Table 1's InfoGAIL and Ess-InfoGAIL cells (NMI, ENT) and Table 2's Ess-InfoGAIL row, per robot
     "halfcheetah": {"InfoGAIL": "NMI 0.34 ± 0.23, ENT 0.57 ± 0.16; not in Table 2",
                     "Ess-InfoGAIL (low)": "NMI 0.33 ± 0.28, ENT 0.34 ± 0.10; 0.02, 0.01, −0.09"},
@@ -35,6 +41,10 @@ PAPER_LATENT = {  # Table 1's InfoGAIL and Ess-InfoGAIL cells (NMI, ENT) and Tab
                "Ess-InfoGAIL (low)": "NMI 0.38 ± 0.34, ENT 0.33 ± 0.12; 0.02, 0.00, 0.39"},
     "hopper": {"InfoGAIL": "NMI 0.97 ± 0.04, ENT 0.02 ± 0.04; not in Table 2",
                "Ess-InfoGAIL (low)": "NMI 0.80 ± 0.18, ENT 0.19 ± 0.19; Table 2's row is missing from our copy"},
+    "ant": {"InfoGAIL": "NMI 0.00 ± 0.01, ENT 0.51 ± 0.07; not in Table 2",
+            "Ess-InfoGAIL (low)": "NMI 0 ± 0, ENT 0.54 ± 0; 0.28, 0.01, −0.44"},
+    "humanoid": {"InfoGAIL": "NMI 0.01 ± 0.01, ENT 0.93 ± 0.11; not in Table 2",
+                 "Ess-InfoGAIL (low)": "NMI 0.04 ± 0.05, ENT 0.92 ± 0.11; Table 2's row is missing from our copy"},
 }
 TITLE = {"halfcheetah": "Mo-HalfCheetah", "walker": "Mo-Walker", "ant": "Mo-Ant", "hopper": "Mo-Hopper",
          "humanoid": "Mo-Humanoid"}

@@ -24,6 +24,15 @@ def root(tmp_path):
     return tmp_path
 
 
+def test_paper_tables_have_one_cell_per_training_preference_of_each_robot():
+    from moirl_lite.envs import LOCOMOTION
+
+    for task, (_, _, prefs) in LOCOMOTION.items():
+        assert {len(row) for row in report.PAPER_TABLE5[task].values()} == {len(prefs)}, task
+        assert len(report.PAPER_TABLE2[task]) == len(prefs) and len(report.PAPER_TABLE1[task]) == 2, task
+    assert sorted(report.PAPER_TABLE6) == ["ant", "halfcheetah", "hopper", "walker"]  # Table 6: 2-D tasks and Hopper
+
+
 def test_cells_are_mean_and_population_std_over_seeds():
     values = np.array([[1.0, 0.8, 0.0], [0.8, 0.6, 0.2]])
     assert report.cell(values, 0) == "0.90 ± 0.10" and report.cell(values[:1], 2) == "0.00"
