@@ -272,8 +272,8 @@ def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None, be
     pairs = [(by_seed[0][s], by_seed[1][s]) for s in seeds]
     hv5, hv0, eum5, eum0 = (np.mean([p[b]["sweep"][k] for p in pairs]) for k in ("hv", "eum") for b in (0, 1))
     scores = lambda r: ", ".join(f"{v:.2f}" for v in r["test"]["normalized_return"])
-    b = f"β = {beta:g}"
-    rows = [f"| task | seed | HV {b} (10⁶) | HV β = 0 (10⁶) | EUM {b} | EUM β = 0 | test return {b} | "
+    penalty = f"β = {beta:g}"
+    rows = [f"| task | seed | HV {penalty} (10⁶) | HV β = 0 (10⁶) | EUM {penalty} | EUM β = 0 | test return {penalty} | "
             "test return β = 0 |", "|---|---|---|---|---|---|---|---|"]
     rows += [f"| {TITLE.get(task, task)} | {s} | {a['sweep']['hv'] / 1e6:.1f} | {b['sweep']['hv'] / 1e6:.1f} | "
              f"{a['sweep']['eum']:.0f} | {b['sweep']['eum']:.0f} | {scores(a)} | {scores(b)} |"
@@ -307,9 +307,9 @@ def beta_verdict(task: str, pairs: dict | None) -> str:
 def beta_summary(pairs: dict[str, dict]) -> str:
     """One row per task of :func:`beta_pairs`: HV wins and the ratios β = 0 / β = 5, ours beside the paper's
     (which is β = 5's whatever the pairs' β)."""
-    b = "β = {:g}".format(next(iter(pairs.values()), {}).get("beta", 5))
-    rows = [f"| task | paired seeds | {b} has the higher HV | HV ratio β=0/{b.replace(' ', '')}, ours | paper, β = 5 "
-            "| EUM ratio, ours | paper |", "|---|---|---|---|---|---|---|"]
+    penalty = "β = {:g}".format(next(iter(pairs.values()), {}).get("beta", 5))
+    rows = [f"| task | paired seeds | {penalty} has the higher HV | HV ratio β=0/{penalty.replace(' ', '')}, ours "
+            "| paper, β = 5 | EUM ratio, ours | paper |", "|---|---|---|---|---|---|---|"]
     rows += [f"| {TITLE.get(t, t)} | {v['seeds']} | {v['hv_wins']} of {v['seeds']} | {v['hv']:.2f} | "
              f"{v['paper_hv']:.2f} | {v['eum']:.2f} | {v['paper_eum']:.2f} |" for t, v in pairs.items()]
     return "\n".join(rows)
