@@ -273,8 +273,8 @@ def beta_pairs(task: str, runs5: list[dict] | None, runs0: list[dict] | None, be
     hv5, hv0, eum5, eum0 = (np.mean([p[b]["sweep"][k] for p in pairs]) for k in ("hv", "eum") for b in (0, 1))
     scores = lambda r: ", ".join(f"{v:.2f}" for v in r["test"]["normalized_return"])
     penalty = f"β = {beta:g}"
-    rows = [f"| task | seed | HV {penalty} (10⁶) | HV β = 0 (10⁶) | EUM {penalty} | EUM β = 0 | test return {penalty} | "
-            "test return β = 0 |", "|---|---|---|---|---|---|---|---|"]
+    rows = [f"| task | seed | HV {penalty} (10⁶) | HV β = 0 (10⁶) | EUM {penalty} | EUM β = 0 | "
+            f"test return {penalty} | test return β = 0 |", "|---|---|---|---|---|---|---|---|"]
     rows += [f"| {TITLE.get(task, task)} | {s} | {a['sweep']['hv'] / 1e6:.1f} | {b['sweep']['hv'] / 1e6:.1f} | "
              f"{a['sweep']['eum']:.0f} | {b['sweep']['eum']:.0f} | {scores(a)} | {scores(b)} |"
              for s, (a, b) in zip(seeds, pairs)]
