@@ -39,7 +39,8 @@ def test_sweep_files_reproduce_the_old_scripts(toml, fixture, pattern):
         at = lambda argv: argv.index("--keep-best") + 1
         expected = [argv[:at(argv)] + ["--critic", "scalar"] + argv[at(argv):] if argv[0] == "train-expert"
                     else argv for argv in expected]
-    assert argvs(sweep.load(ROOT / f"experiments/{toml}.toml"), pattern) == expected
+    jobs = [j for j in sweep.load(ROOT / f"experiments/{toml}.toml") if "/candidates/" not in j.name]  # added later
+    assert argvs(jobs, pattern) == expected
 
 
 def test_the_ablations_are_the_old_scripts_optional_jobs():
