@@ -87,6 +87,11 @@ class Demonstrations:
         """Undiscounted vector return of each trajectory, (N, d)."""
         return np.add.reduceat(self.reward.astype(np.float64), self.starts, axis=0)
 
+    def fell(self) -> np.ndarray:
+        """Whether each trajectory ended by termination, not by the time limit (N,): on the legged robots a
+        fall, which Chapter 6's expert rule allows in at most one of an expert's 10 demonstrations."""
+        return np.logical_or.reduceat(self.terminated, self.starts)
+
     def validate(self) -> None:
         """Raise :class:`DemoFileError` naming the first inconsistency found."""
         T = self.obs.shape[0] if self.obs.ndim == 2 else -1

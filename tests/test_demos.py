@@ -45,6 +45,17 @@ def test_an_episode_that_ends_on_the_time_limit_is_terminated(monkeypatch):
     assert cut.terminated[-1] and not cut.truncated.any()
 
 
+def test_fell_is_whether_each_trajectory_terminated(demos, monkeypatch):
+    assert demos.fell().tolist() == [True] * 5  # every DST episode ends at a treasure
+    from moirl_lite.envs import preference
+
+    make = preference.make_env
+    monkeypatch.setattr(preference, "make_env", lambda env_id: make(env_id, max_episode_steps=3))
+    cut = collect_demonstrations(policy, ENV_ID, [0.9, 0.1], episodes=2)
+    assert cut.lengths.tolist() == [3, 3] and cut.fell().tolist() == [False, False]
+    assert concatenate(cut, demos).fell().tolist() == [False, False] + [True] * 5
+
+
 def test_round_trip_is_exact(demos, tmp_path):
     path = demos.save(tmp_path / "d.npz")
     back = Demonstrations.load(path, env_id=ENV_ID, reward_dim=2, obs_dim=2, act_dim=2)
