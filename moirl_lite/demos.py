@@ -88,8 +88,9 @@ class Demonstrations:
         return np.add.reduceat(self.reward.astype(np.float64), self.starts, axis=0)
 
     def fell(self) -> np.ndarray:
-        """Whether each trajectory ended by termination, not by the time limit (N,): on the legged robots a
-        fall, which Chapter 6's expert rule allows in at most one of an expert's 10 demonstrations."""
+        """Whether each trajectory ended by termination, not by the time limit (N,): on the legged robots the torso
+        leaving its healthy range (a fall; on Mo-Ant also a bounce above it), which Chapter 6's expert rule allows
+        in at most one of an expert's 10 demonstrations."""
         return np.logical_or.reduceat(self.terminated, self.starts)
 
     def validate(self) -> None:
